@@ -1,0 +1,72 @@
+"""One UAV's search agent, ROS-free: estimator + planner behind one object.
+
+The in-process runner and the ROS node both drive an Agent the same way:
+observe -> share estimate -> fuse neighbours' estimates -> plan.
+"""
+from dataclasses import dataclass, field
+
+from .cones import paper_cones
+from .dynamics import DynamicsParams
+from .estimator import EstimatorParams, SetMembershipEstimator
+from .lawnmower import LawnmowerParams, LawnmowerPlanner
+from .mpc import MpcParams, SmMpcPlanner
+from .seeker import ConeGeometry, SeekerParams
+
+PLANNERS = ("mpc", "lawnmower")
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    seeker: SeekerParams = field(default_factory=SeekerParams)
+    dynamics: DynamicsParams = field(default_factory=DynamicsParams)
+    estimator: EstimatorParams = field(default_factory=EstimatorParams)
+    mpc: MpcParams = field(default_factory=MpcParams)
+    lawnmower: LawnmowerParams = field(default_factory=LawnmowerParams)
+    planner: str = "mpc"
+
+    def validate(self):
+        self.seeker.validate()
+        self.dynamics.validate()
+        self.estimator.validate()
+        self.mpc.validate()
+        self.lawnmower.validate()
+        if self.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+        return self
+
+
+class Agent:
+    def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None):
+        """fleet: all UAV ids (the lawnmower splits the region among them)."""
+        self.uav_id = uav_id
+        self.params = params.validate()
+        self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
+        self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
+        if params.planner == "mpc":
+            self.planner = SmMpcPlanner(self.geometry.cones, params.seeker, params.dynamics,
+                                        self.estimator.unexplored, params.mpc)
+        else:
+            ids = sorted(fleet) or [uav_id]
+            self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
+                                            params.dynamics, params.lawnmower)
+        self.state = None
+
+    @property
+    def cone_count(self):
+        return len(self.geometry.cones)
+
+    def observe(self, state, detections):
+        """Own measurement at this step: state x^u_{i,k}, detections {j: y}."""
+        self.state = state
+        fov, fov_parts = self.geometry.cone_footprints(state, self.params.seeker)
+        self.estimator.update(fov, fov_parts, detections)
+
+    def estimate(self):
+        return self.estimator.snapshot()
+
+    def fuse(self, estimate):
+        self.estimator.fuse(estimate)
+
+    def plan(self, neighbour_plans=()):
+        """u_{i,k:k+h-1} given the plans [(start_state, inputs)] of lower-id neighbours."""
+        return self.planner.plan(self.state, self.estimator.unexplored, neighbour_plans)

@@ -1,0 +1,75 @@
+"""UAV dynamics, paper eq. (28), as DESIGN.md reads its cut-off last rows.
+
+State: position (x, y, z), flight path angle gamma, heading psi, yaw rate r,
+yaw-rate derivative a. Per period T, with n sub-steps of T_d = T / n:
+
+    x += T_d V cos(gamma) cos(psi);  y += T_d V cos(gamma) sin(psi)
+    z += T_d V sin(gamma);           psi += T_d r;   r += T_d a
+    a = u  (held over the period: "yaw-rate derivative+ = u")
+
+|u| <= input_bound and |r| <= yaw_rate_bound (r is clipped). The default
+yaw-rate bound 0.3 rad/s gives a minimum turn radius V / r = 55 m.
+"""
+from dataclasses import dataclass, replace
+import math
+
+
+@dataclass(frozen=True)
+class UavState:
+    """x^u_i of eq. (28). Angles in rad, positions in m."""
+
+    x: float
+    y: float
+    z: float = 100.0
+    flight_path_angle: float = 0.0
+    heading: float = 0.0
+    yaw_rate: float = 0.0
+    yaw_rate_derivative: float = 0.0
+
+    @property
+    def position(self):
+        return (self.x, self.y, self.z)
+
+
+@dataclass(frozen=True)
+class DynamicsParams:
+    period: float = 0.5            # T, s (T^c of the paper)
+    speed: float = 16.6            # V^u, m/s
+    substeps: int = 5              # T_d = T / substeps
+    yaw_rate_bound: float = 0.3    # rad/s
+    input_bound: float = 0.15      # rad/s^2
+
+    def validate(self):
+        for name in ("period", "speed", "yaw_rate_bound", "input_bound"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"dynamics.{name} must be a finite number > 0, got {v!r}")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 1000):
+            raise ValueError(f"dynamics.substeps must be an integer in [1, 1000], got {self.substeps!r}")
+        return self
+
+
+def step(state, u, params):
+    """x_{k+1} = f(x_k, u_k), eq. (1)/(28). ``u`` is clipped to the input bound."""
+    a = max(-params.input_bound, min(params.input_bound, float(u)))
+    dt = params.period / params.substeps
+    x, y, z = state.x, state.y, state.z
+    psi, r, gamma = state.heading, state.yaw_rate, state.flight_path_angle
+    v = params.speed
+    for _ in range(params.substeps):
+        x += dt * v * math.cos(gamma) * math.cos(psi)
+        y += dt * v * math.cos(gamma) * math.sin(psi)
+        z += dt * v * math.sin(gamma)
+        psi += dt * r
+        r = max(-params.yaw_rate_bound, min(params.yaw_rate_bound, r + dt * a))
+    psi = math.atan2(math.sin(psi), math.cos(psi))
+    return replace(state, x=x, y=y, z=z, heading=psi, yaw_rate=r, yaw_rate_derivative=a)
+
+
+def rollout(state, inputs, params):
+    """States x_{k+1..k+h} for the input sequence u_{k..k+h-1}."""
+    out = []
+    for u in inputs:
+        state = step(state, u, params)
+        out.append(state)
+    return out

@@ -1,0 +1,123 @@
+"""Distributed set-membership estimator of one UAV, paper Sec. III-IV.
+
+Holds the target list L_i with set estimates X_{i,j} (shapely polygons) and
+the unexplored sets Xbar_{i,l}, l = 1..L (exact, stored tiled: see tiles.py).
+The only approximation, ``polygons.outer_simplify``, only ever grows a set.
+
+Invariant (DESIGN.md): for every true target t, either t is in L_i and
+x_t is in X_{i,t}, or x_t is in Xbar_{i,l} for every cone l that satisfies
+assumption (10) at x_t.
+"""
+from dataclasses import dataclass, field
+import math
+
+from shapely.geometry import box
+
+from .polygons import EMPTY, outer_simplify, polygonal
+from .tiles import TiledSets, Tiling
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    region: tuple = (0.0, 0.0, 300.0, 300.0)   # X_T on the ground: (x0, y0, x1, y1), m
+    noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
+    tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
+    max_vertices: int = 250                    # per piece, before outer simplification
+    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by < 3x this
+
+    def validate(self):
+        x0, y0, x1, y1 = self.region
+        if len(self.region) != 4 or not all(map(math.isfinite, self.region)) or not (x0 < x1 and y0 < y1):
+            raise ValueError(f"estimator.region must be finite (x0, y0, x1, y1) with x0 < x1, y0 < y1, got {self.region!r}")
+        if len(self.noise_bound) != 2 or not all(math.isfinite(w) and w >= 0 for w in self.noise_bound):
+            raise ValueError(f"estimator.noise_bound must be two finite numbers >= 0, got {self.noise_bound!r}")
+        if not (math.isfinite(self.tile_size) and 1.0 <= self.tile_size):
+            raise ValueError(f"estimator.tile_size must be >= 1 m, got {self.tile_size!r}")
+        if not (isinstance(self.max_vertices, int) and self.max_vertices >= 16):
+            raise ValueError(f"estimator.max_vertices must be an integer >= 16, got {self.max_vertices!r}")
+        if not (math.isfinite(self.simplify_tolerance) and self.simplify_tolerance > 0):
+            raise ValueError(f"estimator.simplify_tolerance must be > 0, got {self.simplify_tolerance!r}")
+        return self
+
+
+@dataclass
+class Estimate:
+    """What a UAV shares, atomically: its list with each X_{i,j}, and the Xbar_{i,l}."""
+
+    targets: dict = field(default_factory=dict)      # target id -> polygon
+    unexplored: TiledSets = None                     # Xbar_{i,l}, l = 1..L
+
+
+class SetMembershipEstimator:
+    def __init__(self, cone_count, params=EstimatorParams()):
+        self.params = params.validate()
+        self.cone_count = cone_count
+        self.tiling = Tiling(params.region, params.tile_size)
+        self.unexplored = TiledSets.full(self.tiling, cone_count, max_vertices=params.max_vertices,
+                                         tolerance=params.simplify_tolerance)
+        self.targets = {}
+
+    # --- measurements, Sec. IV-A -------------------------------------------------
+    def measurement_box(self, measurement):
+        """[y] = y - [w_i], eq. (5)."""
+        (y1, y2), (w1, w2) = measurement, self.params.noise_bound
+        return box(y1 - w1, y2 - w2, y1 + w1, y2 + w2)
+
+    def update(self, fov, cone_fovs, detections):
+        """Account for one observation.
+
+        fov: F_i(x^u) on the ground; cone_fovs: [F_{i,l}]; detections: {j: y}.
+        Cases 1-3 of Sec. IV-A, then eq. (17). A new target's set is
+        F_i cap [y] cap Xbar_i, Xbar_i the union (12) taken before (17).
+        """
+        if len(cone_fovs) != self.cone_count:
+            raise ValueError(f"expected {self.cone_count} cone footprints, got {len(cone_fovs)}")
+        for j, y in sorted(detections.items()):
+            meas = self._tidy(self.measurement_box(y).intersection(fov))
+            if j in self.targets:                                   # case 1
+                new, fallback = self._tidy(self.targets[j].intersection(meas)), self.targets[j]
+            else:                                                   # case 2
+                new = self._tidy(self.unexplored.union_within(meas.bounds).intersection(meas))
+                fallback = meas
+            # An empty result can only come from rounding (the target lies in
+            # every set intersected); keep a superset instead of losing it.
+            self.targets[j] = fallback if new.is_empty else new
+        # case 3: unchanged, eq. (16)
+        self.unexplored.subtract(cone_fovs)                         # eq. (17)
+
+    # --- communication, Sec. IV-B ------------------------------------------------
+    def fuse(self, estimate):
+        """Fuse one neighbour's atomic estimate: eqs. (19)-(20).
+
+        Intersections only, so fusing is idempotent, commutative and
+        associative; duplicated or reordered messages change nothing.
+        """
+        if len(estimate.unexplored) != self.cone_count:
+            raise ValueError(f"expected {self.cone_count} unexplored sets, got {len(estimate.unexplored)}")
+        for j, xj in sorted(estimate.targets.items()):
+            mine = self.targets.get(j)
+            if mine is None:
+                self.targets[j] = xj
+                continue
+            both = self._tidy(mine.intersection(xj))
+            self.targets[j] = both if not both.is_empty else mine    # rounding guard, as in update
+        self.unexplored.intersect(estimate.unexplored)
+
+    def snapshot(self):
+        """The atomic estimate to broadcast (polygons are immutable; the tile array is copied)."""
+        return Estimate(targets=dict(self.targets), unexplored=self.unexplored.copy())
+
+    # --- measures, Sec. III-C ----------------------------------------------------
+    def unexplored_area(self):
+        """phi(Xbar_i), Xbar_i the union (12)."""
+        return self.unexplored.union_area()
+
+    def uncertainty(self):
+        """Phi(X_i, Xbar_i), eq. (13), with phi = area."""
+        return sum(x.area for x in self.targets.values()) + float(self.unexplored.areas().sum()) / self.cone_count
+
+    def _tidy(self, geom):
+        geom = polygonal(geom)
+        if geom.is_empty:
+            return EMPTY
+        return outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance)

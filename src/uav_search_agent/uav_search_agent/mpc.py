@@ -1,0 +1,206 @@
+"""Set-membership MPC, paper Sec. V, eqs. (22)-(27).
+
+The estimator is exact; the score only steers (DESIGN.md), so it is computed
+on a raster of the unexplored sets: cell centres ``cell`` metres apart. The
+raster follows the exact tiled sets, re-rasterising only changed pieces. The
+cells a footprint sees through each cone come from per-heading templates
+(heading quantised to ``heading_bins``, UAV snapped to the nearest cell centre).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import shapely
+
+from .cones import classify
+from .dynamics import rollout
+from .seeker import footprint_corners, fov_orientation
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    horizon: int = 2                                    # h
+    input_levels: tuple = ((-1.0, -0.5, 0.0, 0.5, 1.0),
+                           (-1.0, -0.5, 0.0, 0.5, 1.0))  # U_0..U_{h-1}, fractions of the input bound
+    alpha1: float = 0.002                               # eq. (27)
+    alpha2: float = 1.0
+    lam: float = 100.0                                  # lambda, m
+    cell: float = 2.5                                   # raster cell of the score, m
+    heading_bins: int = 720                             # footprint templates per turn
+
+    def __post_init__(self):
+        # One list of levels stands for the same levels at every step of the horizon.
+        if len(self.input_levels) == 1 and isinstance(self.horizon, int) and self.horizon > 1:
+            object.__setattr__(self, "input_levels", tuple(self.input_levels) * self.horizon)
+
+    def validate(self):
+        if not (isinstance(self.horizon, int) and 1 <= self.horizon <= 6):
+            raise ValueError(f"mpc.horizon must be an integer in [1, 6], got {self.horizon!r}")
+        if len(self.input_levels) != self.horizon:
+            raise ValueError(f"mpc.input_levels needs one list per horizon step ({self.horizon}), got {len(self.input_levels)}")
+        for lv in self.input_levels:
+            if not lv or not all(isinstance(v, (int, float)) and math.isfinite(v) and -1.0 <= v <= 1.0 for v in lv):
+                raise ValueError(f"mpc.input_levels entries must be non-empty lists of numbers in [-1, 1], got {lv!r}")
+        for name in ("alpha1", "alpha2", "lam"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"mpc.{name} must be finite")
+        if not (math.isfinite(self.cell) and 0.1 <= self.cell <= 50):
+            raise ValueError(f"mpc.cell must be in [0.1, 50] m, got {self.cell!r}")
+        if not (isinstance(self.heading_bins, int) and 8 <= self.heading_bins <= 36000):
+            raise ValueError(f"mpc.heading_bins must be an integer in [8, 36000], got {self.heading_bins!r}")
+        return self
+
+
+class UnexploredRaster:
+    """Boolean (L, ny * nx) raster of the Xbar_l over the region: True = unexplored."""
+
+    def __init__(self, tiled, cell):
+        x0, y0, x1, y1 = tiled.tiling.region
+        self.x0, self.y0, self.cell = x0, y0, cell
+        self.nx, self.ny = int(math.ceil((x1 - x0) / cell)), int(math.ceil((y1 - y0) / cell))
+        self.cx = x0 + (np.arange(self.nx) + 0.5) * cell
+        self.cy = y0 + (np.arange(self.ny) + 0.5) * cell
+        gx, gy = np.meshgrid(self.cx, self.cy)
+        gx, gy = gx.ravel(), gy.ravel()
+        b = tiled.tiling.bounds
+        tile_of = np.full(gx.shape, -1)
+        for t in range(len(b)):
+            tile_of[(gx >= b[t, 0]) & (gx < b[t, 2]) & (gy >= b[t, 1]) & (gy < b[t, 3])] = t
+        self.tile_cells = [np.flatnonzero(tile_of == t) for t in range(len(b))]
+        self.gx, self.gy = gx, gy
+        self.masks = np.zeros((len(tiled), self.nx * self.ny), dtype=bool)
+        self._ids = np.zeros(tiled.pieces.shape, dtype=np.int64)
+        self.masks[:] = True
+        self.sync(tiled)
+
+    def sync(self, tiled):
+        """Re-rasterise the pieces that changed (by identity) since the last sync.
+
+        Sets only shrink, so only cells still marked unexplored are tested."""
+        ids = tiled.piece_ids()
+        rows, cols = np.nonzero(ids != self._ids)
+        if len(rows):
+            cells = [self.tile_cells[t] for t in cols]
+            counts = np.array([len(c) for c in cells])
+            flat, owner = np.concatenate(cells), np.repeat(np.arange(len(rows)), counts)
+            live = self.masks[rows[owner], flat]
+            flat, owner = flat[live], owner[live]
+            inside = shapely.contains_xy(tiled.pieces[rows, cols][owner], self.gx[flat], self.gy[flat])
+            self.masks[rows[owner], flat] = inside
+        self._ids = ids
+
+
+class FootprintTemplates:
+    """Per heading bin: the raster offsets seen by the footprint and their cone index.
+
+    Templates depend only on the seeker, the cones, the cell and the altitude,
+    so agents with the same parameters share them (one cache per process)."""
+
+    _shared = {}
+
+    def __init__(self, seeker, cones, cell, bins):
+        self.seeker, self.cones, self.cell, self.bins = seeker, cones, cell, bins
+        cone_key = tuple(c.generators.tobytes() for c in cones)
+        self._cache = self._shared.setdefault((seeker, cone_key, cell, bins), {})
+
+    def get(self, heading, altitude):
+        b = int(round(heading / (2 * math.pi) * self.bins)) % self.bins
+        key = (b, round(float(altitude), 6))
+        if key not in self._cache:
+            self._cache[key] = self._build(b * 2 * math.pi / self.bins, altitude)
+        return self._cache[key]
+
+    def _build(self, heading, altitude):
+        corners = footprint_corners(0.0, 0.0, altitude, heading, self.seeker)
+        lo = np.floor(corners.min(axis=0) / self.cell).astype(int) - 1
+        hi = np.ceil(corners.max(axis=0) / self.cell).astype(int) + 1
+        di, dj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1))
+        di, dj = di.ravel(), dj.ravel()
+        px, py = di * self.cell, dj * self.cell
+        inside = np.ones(di.shape, dtype=bool)
+        for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+            inside &= (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0]) >= 0
+        di, dj, px, py = di[inside], dj[inside], px[inside], py[inside]
+        cone = classify(self.cones, np.column_stack([-px, -py, np.full(px.shape, float(altitude))]))
+        ok = cone >= 0
+        return di[ok], dj[ok], cone[ok]
+
+
+class SmMpcPlanner:
+    """Chooses u_{i,k:k+h-1} maximising max_l J_l, eq. (27)."""
+
+    def __init__(self, cones, seeker, dynamics, unexplored, params=MpcParams()):
+        self.params = params.validate()
+        self.cones, self.seeker, self.dynamics = cones, seeker, dynamics
+        self.raster = UnexploredRaster(unexplored, params.cell)
+        self.templates = FootprintTemplates(seeker, cones, params.cell, params.heading_bins)
+        self.orient = np.array([c.orientation for c in cones])
+        self.levels = [tuple(float(v) * dynamics.input_bound for v in lv) for lv in params.input_levels]
+
+    def seen_cells(self, state):
+        """Keys cone * ncells + cell of the raster cells in F_{i,l}(state), all l."""
+        r = self.raster
+        di, dj, cone = self.templates.get(state.heading, state.z)
+        i = int(math.floor((state.x - r.x0) / r.cell))
+        j = int(math.floor((state.y - r.y0) / r.cell))
+        ii, jj = i + di, j + dj
+        ok = (ii >= 0) & (ii < r.nx) & (jj >= 0) & (jj < r.ny)
+        return cone[ok] * (r.nx * r.ny) + jj[ok] * r.nx + ii[ok]
+
+    def plan(self, state, unexplored, neighbour_plans=()):
+        """Best input sequence. neighbour_plans: [(start_state, inputs)] of N^C_{i,k}."""
+        self.raster.sync(unexplored)
+        flat = self.raster.masks.copy().reshape(-1)
+        for start, inputs in neighbour_plans:                         # eq. (24)
+            for s in rollout(start, inputs, self.dynamics):
+                flat[self.seen_cells(s)] = False
+        cones, points = self._farthest_points(flat.reshape(len(self.cones), -1))
+        if not len(cones):
+            return tuple(0.0 for _ in range(self.params.horizon))
+        self._best, self._best_score = None, -math.inf
+        self._scratch = np.zeros(flat.shape, dtype=bool)
+        self._search(state, (), np.zeros(len(self.cones)), flat, cones, points)
+        return tuple(float(u) for u in self._best)
+
+    def _farthest_points(self, masks):
+        """x*_l: the unexplored cell farthest along v^c_l, for every non-empty cone l."""
+        cones, points = [], []
+        r = self.raster
+        for l in range(len(self.cones)):
+            idx = np.flatnonzero(masks[l])
+            if len(idx) == 0:
+                continue
+            proj = r.gx[idx] * self.orient[l, 0] + r.gy[idx] * self.orient[l, 1]
+            k = idx[int(np.argmax(proj))]
+            cones.append(l)
+            points.append((r.gx[k], r.gy[k], 0.0))
+        return np.array(cones, dtype=int), np.array(points, dtype=float).reshape(-1, 3)
+
+    def _search(self, state, prefix, area, flat, cones, points):
+        """Depth-first over U_0 x ... x U_{h-1}; ``area`` is phi of the cells of
+        Xbar^P_l seen so far along the prefix (the union in eq. 27), per cone."""
+        depth = len(prefix)
+        ncell = self.raster.nx * self.raster.ny
+        for u in self.levels[depth]:
+            nxt = rollout(state, (u,), self.dynamics)[0]
+            cells = self.seen_cells(nxt)
+            cells = cells[flat[cells]]
+            new = cells[~self._scratch[cells]]
+            grown = area + np.bincount(new // ncell, minlength=len(self.cones)) * self.raster.cell ** 2
+            seq = prefix + (u,)
+            if depth + 1 == self.params.horizon:
+                score = self._score(nxt, grown, cones, points)
+                if score > self._best_score:
+                    self._best, self._best_score = seq, score
+            else:
+                self._scratch[new] = True
+                self._search(nxt, seq, grown, flat, cones, points)
+                self._scratch[new] = False
+
+    def _score(self, last, area, cones, points):
+        """max_l J_l, eq. (27), from the end state x^{u,P}_{i,k+h} and the areas."""
+        p = self.params
+        vf = fov_orientation(last.heading, self.seeker)
+        aim = np.array(last.position) + p.lam * vf
+        j = area[cones] - p.alpha1 * np.linalg.norm(points - aim, axis=1) - p.alpha2 * (self.orient[cones] @ vf)
+        return float(j.max())

@@ -1,0 +1,74 @@
+"""Flat parameter names <-> the nested parameter dataclasses (ROS-free).
+
+ROS parameters and YAML files use dotted names, e.g. ``mpc.alpha1`` or
+``dynamics.period``. Every default lives in the dataclasses; this module only
+maps names and types, and raises ValueError with the offending name.
+"""
+from dataclasses import fields, is_dataclass, replace
+import math
+
+
+def flatten(obj, prefix=""):
+    """{dotted name: value} of a (nested) parameter dataclass; tuples become lists."""
+    out = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        if is_dataclass(v):
+            out.update(flatten(v, name + "."))
+        elif isinstance(v, tuple) and v and isinstance(v[0], tuple):
+            out[name] = [float(x) for x in v[0]]   # nested tuples (input levels): one list for every step
+        elif isinstance(v, tuple):
+            out[name] = list(v)
+        else:
+            out[name] = v
+    return out
+
+
+def build(default, values, prefix=""):
+    """``default`` with the entries of ``values`` (dotted names) applied, validated."""
+    known = flatten(default, prefix)
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"unknown parameter(s): {', '.join(unknown)}")
+    return _apply(default, values, prefix)
+
+
+def _apply(obj, values, prefix):
+    changes = {}
+    for f in fields(obj):
+        name = f"{prefix}{f.name}"
+        cur = getattr(obj, f.name)
+        if is_dataclass(cur):
+            changes[f.name] = _apply(cur, values, name + ".")
+        elif name in values:
+            changes[f.name] = _coerce(name, cur, values[name], obj)
+    out = replace(obj, **changes)
+    return out.validate() if hasattr(out, "validate") else out
+
+
+def _coerce(name, current, value, owner):
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        return value
+    if isinstance(current, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        return value
+    if isinstance(current, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+        return float(value)
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            raise ValueError(f"{name} must be a string, got {value!r}")
+        return value
+    if isinstance(current, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{name} must be a list, got {value!r}")
+        vals = [_coerce(name, 0.0, v, owner) for v in value]
+        if current and isinstance(current[0], tuple):
+            return (tuple(vals),)        # one list: the same levels at every step (see MpcParams)
+        return tuple(vals)
+    raise ValueError(f"{name}: unsupported parameter type {type(current).__name__}")

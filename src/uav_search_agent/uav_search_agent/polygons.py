@@ -1,0 +1,143 @@
+"""Polygon sets: the one representation of every set estimate (DESIGN.md).
+
+A set is a shapely Polygon or MultiPolygon (possibly empty) in the ground
+plane. This module holds what every user of sets shares: the empty set, the
+vertex count, the sound outer simplification, and the WKB codec with the
+validation a receiver applies.
+"""
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import GeometryCollection, MultiPolygon, Polygon, box
+
+EMPTY = Polygon()
+MAX_WKB_BYTES = 1 << 20
+MAX_VERTICES = 20000
+
+
+class PolygonSetError(ValueError):
+    """A polygon payload that is not a valid set of ground locations."""
+
+
+def region(bounds):
+    """The rectangle [x0, x1] x [y0, y1] as a Polygon; bounds = (x0, y0, x1, y1)."""
+    return box(*bounds)
+
+
+def polygonal(geom):
+    """The polygonal part of ``geom`` (drops points and lines of measure zero)."""
+    if geom.is_empty:
+        return EMPTY
+    if isinstance(geom, (Polygon, MultiPolygon)):
+        return geom
+    parts = [g for g in getattr(geom, "geoms", []) if isinstance(g, (Polygon, MultiPolygon))]
+    flat = []
+    for g in parts:
+        flat.extend(g.geoms if isinstance(g, MultiPolygon) else [g])
+    flat = [g for g in flat if not g.is_empty]
+    if not flat:
+        return EMPTY
+    return flat[0] if len(flat) == 1 else MultiPolygon(flat)
+
+
+def polygons_of(geom):
+    """The Polygons of a Polygon, MultiPolygon or GeometryCollection of them."""
+    if geom.is_empty:
+        return []
+    if isinstance(geom, Polygon):
+        return [geom]
+    out = []
+    for g in geom.geoms:
+        out.extend(polygons_of(g))
+    return out
+
+
+def vertex_count(geom):
+    """Vertices of all rings, closing points excluded."""
+    polys = polygons_of(geom)
+    if not polys:
+        return 0
+    arr = np.array(polys, dtype=object)
+    return int(shapely.get_num_coordinates(arr).sum() - (1 + shapely.get_num_interior_rings(arr)).sum())
+
+
+def outer_simplify(geom, max_vertices, tolerance):
+    """A set containing ``geom`` with fewer vertices, or ``geom`` itself.
+
+    Grows ``geom`` by 2 * tolerance, then simplifies by tolerance (each
+    boundary point moves by at most tolerance), so the result still covers
+    ``geom``; this is checked, and ``geom`` is returned when the check fails.
+    Only ever grows the set, never shrinks it (DESIGN.md).
+    """
+    if geom.is_empty or vertex_count(geom) <= max_vertices:
+        return geom
+    grown = geom.buffer(2 * tolerance, join_style="mitre", mitre_limit=2.0)
+    out = polygonal(shapely.simplify(grown, tolerance, preserve_topology=True))
+    if out.is_empty or not out.covers(geom) or vertex_count(out) >= vertex_count(geom):
+        return geom
+    return out
+
+
+def to_wkb(geom):
+    """ISO WKB bytes of a set; the empty set is b''."""
+    if geom.is_empty:
+        return b""
+    return shapely.to_wkb(geom, output_dimension=2, byte_order=1, flavor="iso")
+
+
+def from_wkb(data, bounds=None):
+    """Decode and validate a polygon set. Raises PolygonSetError with the reason.
+
+    A set is a Polygon, a MultiPolygon, or a GeometryCollection of them (the
+    tiled form: the set is the union of the members). Checks: size, WKB
+    syntax, geometry types, finite coordinates, vertex count, validity of
+    every polygon, and (if given) that it lies inside ``bounds``.
+    """
+    data = bytes(data)
+    if not data:
+        return EMPTY
+    if len(data) > MAX_WKB_BYTES:
+        raise PolygonSetError(f"payload of {len(data)} bytes exceeds {MAX_WKB_BYTES}")
+    try:
+        geom = shapely.from_wkb(data)
+    except Exception as exc:  # shapely raises GEOSException or ValueError
+        raise PolygonSetError(f"undecodable WKB: {exc}") from None
+    if not _is_polygonal(geom):
+        raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, got {geom.geom_type}")
+    coords = shapely.get_coordinates(geom)
+    if not np.all(np.isfinite(coords)):
+        raise PolygonSetError("non-finite coordinate")
+    if vertex_count(geom) > MAX_VERTICES:
+        raise PolygonSetError(f"{vertex_count(geom)} vertices exceed {MAX_VERTICES}")
+    for poly in [geom] if not isinstance(geom, GeometryCollection) else polygons_of(geom):
+        if not poly.is_valid:
+            raise PolygonSetError(f"invalid polygon: {shapely.is_valid_reason(poly)}")
+    if bounds is not None and not geom.is_empty:
+        x0, y0, x1, y1 = geom.bounds
+        bx0, by0, bx1, by1 = bounds
+        eps = 1e-6
+        if x0 < bx0 - eps or y0 < by0 - eps or x1 > bx1 + eps or y1 > by1 + eps:
+            raise PolygonSetError(f"set bounds {geom.bounds} outside the region {tuple(bounds)}")
+    return geom
+
+
+def _is_polygonal(geom):
+    if isinstance(geom, (Polygon, MultiPolygon)):
+        return True
+    return isinstance(geom, GeometryCollection) and all(isinstance(g, (Polygon, MultiPolygon)) for g in geom.geoms)
+
+
+def summary(geom):
+    """(area, vertex_count, bounds) as a person reads them."""
+    if geom.is_empty:
+        return 0.0, 0, (0.0, 0.0, 0.0, 0.0)
+    return float(geom.area), vertex_count(geom), tuple(float(b) for b in geom.bounds)
+
+
+def same_summary(geom, area, vertices, bounds, rel=1e-9):
+    """True when the human-readable fields agree with the decoded set."""
+    a, n, b = summary(geom)
+    scale = max(1.0, abs(a))
+    return (math.isclose(a, area, rel_tol=rel, abs_tol=1e-6 * scale) and n == vertices
+            and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(b, bounds)))

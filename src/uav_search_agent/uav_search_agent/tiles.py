@@ -1,0 +1,197 @@
+"""Tiled polygon sets: L sets over one fixed tiling of the region.
+
+pieces[l, t] = S_l cap tile_t, exact shapely polygons. A set is the union of
+its pieces, so nothing is approximated; tiling only keeps every operation
+local: subtracting a footprint touches the few tiles it overlaps, and fusing
+with a neighbour intersects only the pieces that differ (pieces are kept in
+shapely's normal form, so equal pieces compare equal exactly). All work is
+done by vectorised shapely calls over object arrays.
+"""
+import math
+
+import numpy as np
+import shapely
+
+from .polygons import EMPTY, outer_simplify, polygonal, vertex_count
+
+_POLYGON_TYPES = (3, 6)   # shapely type ids of Polygon, MultiPolygon
+
+
+class Tiling:
+    """A grid of square tiles of side ``size`` over ``region`` = (x0, y0, x1, y1)."""
+
+    def __init__(self, region, size):
+        x0, y0, x1, y1 = (float(v) for v in region)
+        if not (size > 0 and math.isfinite(size)):
+            raise ValueError(f"tile size must be > 0, got {size!r}")
+        self.region, self.size = (x0, y0, x1, y1), float(size)
+        self.nx, self.ny = max(1, math.ceil((x1 - x0) / size)), max(1, math.ceil((y1 - y0) / size))
+        ix, iy = np.meshgrid(np.arange(self.nx), np.arange(self.ny))
+        bx0 = x0 + ix.ravel() * size
+        by0 = y0 + iy.ravel() * size
+        self.bounds = np.column_stack([bx0, by0, np.minimum(bx0 + size, x1), np.minimum(by0 + size, y1)])
+        self.boxes = shapely.normalize(shapely.box(*self.bounds.T))
+
+    def __eq__(self, other):
+        return isinstance(other, Tiling) and self.region == other.region and self.size == other.size
+
+    def __len__(self):
+        return len(self.bounds)
+
+    def containing(self, bounds):
+        """Index of the first tile whose closed rectangle contains ``bounds``, or None."""
+        bx0, by0, bx1, by1 = bounds
+        b = self.bounds
+        hit = np.flatnonzero((b[:, 0] <= bx0) & (b[:, 2] >= bx1) & (b[:, 1] <= by0) & (b[:, 3] >= by1))
+        return int(hit[0]) if len(hit) else None
+
+    def overlapping(self, bounds):
+        """Indices of the tiles whose closed rectangles meet ``bounds``."""
+        bx0, by0, bx1, by1 = bounds
+        b = self.bounds
+        return np.flatnonzero((b[:, 0] <= bx1) & (b[:, 2] >= bx0) & (b[:, 1] <= by1) & (b[:, 3] >= by0))
+
+
+class TiledSets:
+    """The sets S_1..S_L as an (L, T) object array of pieces."""
+
+    def __init__(self, tiling, pieces, max_vertices=250, tolerance=0.25):
+        self.tiling, self.pieces = tiling, pieces
+        self.max_vertices, self.tolerance = max_vertices, tolerance
+
+    @classmethod
+    def full(cls, tiling, count, **kw):
+        """Every S_l equal to the whole region (X_T)."""
+        return cls(tiling, np.tile(tiling.boxes, (count, 1)), **kw)
+
+    def __len__(self):
+        return self.pieces.shape[0]
+
+    def copy(self):
+        return TiledSets(self.tiling, self.pieces.copy(), self.max_vertices, self.tolerance)
+
+    def piece_ids(self):
+        """Identity of every piece: pieces are immutable, a new id means a new piece."""
+        ids = np.fromiter(map(id, self.pieces.ravel()), dtype=np.int64, count=self.pieces.size)
+        return ids.reshape(self.pieces.shape)
+
+    # --- set operations ----------------------------------------------------------
+    def subtract(self, polygons):
+        """S_l := S_l minus polygons[l] for every l (eq. 17 with polygons = F_{i,l})."""
+        rows, cols, cutters = [], [], []
+        for l, poly in enumerate(polygons):
+            if poly is None or poly.is_empty:
+                continue
+            t = self.tiling.overlapping(poly.bounds)
+            rows.extend([l] * len(t))
+            cols.extend(t)
+            cutters.extend([poly] * len(t))
+        if not rows:
+            return
+        rows, cols = np.array(rows), np.array(cols)
+        old = self.pieces[rows, cols]
+        touched = shapely.intersects(old, np.array(cutters, dtype=object))
+        rows, cols = rows[touched], cols[touched]
+        cut = np.array(cutters, dtype=object)[touched]
+        self._store(rows, cols, shapely.difference(self.pieces[rows, cols], cut))
+
+    def intersect(self, other):
+        """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both are skipped."""
+        if other.tiling != self.tiling or len(other) != len(self):
+            raise ValueError("cannot intersect sets on different tilings or cone counts")
+        same = shapely.equals_exact(self.pieces, other.pieces, 0.0)
+        rows, cols = np.nonzero(~same)
+        if len(rows):
+            self._store(rows, cols, shapely.intersection(self.pieces[rows, cols], other.pieces[rows, cols]))
+
+    def _store(self, rows, cols, results):
+        self.pieces[rows, cols] = self._tidy(results, cols)
+
+    def _tidy(self, geoms, cols):
+        """Polygonal part, sound outer simplification above the vertex cap, normal form."""
+        geoms = np.asarray(geoms, dtype=object)
+        types = shapely.get_type_id(geoms)
+        odd = np.flatnonzero(~np.isin(types, _POLYGON_TYPES) | shapely.is_empty(geoms))
+        for k in odd:
+            geoms[k] = polygonal(geoms[k])
+        big = np.flatnonzero(shapely.get_num_coordinates(geoms) > self.max_vertices)
+        for k in big:
+            tile = self.tiling.boxes[cols[k]]
+            grown = outer_simplify(geoms[k], self.max_vertices, self.tolerance)
+            geoms[k] = polygonal(grown.intersection(tile)) if grown is not geoms[k] else geoms[k]
+        return shapely.normalize(geoms)
+
+    # --- queries -----------------------------------------------------------------
+    def areas(self):
+        """phi(S_l) per l."""
+        return shapely.area(self.pieces).sum(axis=1)
+
+    def union_area(self, cache=None):
+        """phi(union_l S_l): eq. (12) measured tile by tile.
+
+        ``cache`` (a dict the caller keeps between calls) remembers each tile's
+        pieces and union area; tiles whose pieces are exactly unchanged reuse it.
+        """
+        cache = {} if cache is None else cache
+        prev = cache.get("pieces")
+        if prev is None or prev.shape != self.pieces.shape:
+            changed = np.arange(self.pieces.shape[1])
+            cache["areas"] = np.zeros(self.pieces.shape[1])
+        else:
+            changed = np.flatnonzero(np.any(~shapely.equals_exact(self.pieces, prev, 0.0), axis=0))
+        areas = cache["areas"]
+        if len(changed):
+            # A tile where some S_l is still the whole tile is whole in the union.
+            whole = np.any(shapely.equals_exact(self.pieces[:, changed], self.tiling.boxes[changed], 0.0), axis=0)
+            areas[changed[whole]] = shapely.area(self.tiling.boxes[changed[whole]])
+            rest = changed[~whole]
+            if len(rest):
+                areas[rest] = shapely.area(shapely.union_all(self.pieces[:, rest], axis=0))
+        cache["pieces"] = self.pieces.copy()
+        return float(areas.sum())
+
+    def union_within(self, bounds):
+        """(union_l S_l) restricted to the tiles meeting ``bounds`` (exact there)."""
+        t = self.tiling.overlapping(bounds)
+        return shapely.union_all(self.pieces[:, t].ravel())
+
+    def covers(self, l, x, y):
+        """Is the point (x, y) in S_l (closed)?"""
+        pt = shapely.Point(x, y)
+        t = self.tiling.overlapping((x, y, x, y))
+        return bool(np.any(shapely.covers(self.pieces[l, t], pt)))
+
+    def set_of(self, l):
+        """S_l as one geometry: a GeometryCollection of its non-empty pieces."""
+        row = self.pieces[l]
+        keep = row[~shapely.is_empty(row)]
+        return shapely.geometrycollections(list(keep)) if len(keep) else EMPTY
+
+    def vertex_count(self, l):
+        return vertex_count(self.set_of(l))
+
+    @classmethod
+    def from_sets(cls, tiling, sets, **kw):
+        """Tile arbitrary polygonal sets (one per l): each polygon goes to the tiles it
+        meets, clipped there; pieces landing in one tile are united."""
+        pieces = np.full((len(sets), len(tiling)), EMPTY, dtype=object)
+        for l, geom in enumerate(sets):
+            parts = [g for g in shapely.get_parts(geom) if not g.is_empty]
+            flat = []
+            for g in parts:
+                flat.extend(shapely.get_parts(g)) if g.geom_type == "MultiPolygon" else flat.append(g)
+            buckets = {}
+            for g in flat:
+                home = tiling.containing(g.bounds)
+                if home is not None:                     # the tiled form: kept bit for bit
+                    buckets.setdefault(home, []).append(g)
+                    continue
+                for t in tiling.overlapping(g.bounds):
+                    piece = polygonal(g.intersection(tiling.boxes[t]))
+                    if not piece.is_empty:
+                        buckets.setdefault(int(t), []).append(piece)
+            for t, ps in buckets.items():
+                pieces[l, t] = polygonal(ps[0] if len(ps) == 1 else shapely.union_all(ps))
+        out = cls(tiling, pieces, **kw)
+        out.pieces[:] = shapely.normalize(out.pieces)
+        return out

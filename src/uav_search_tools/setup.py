@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "uav_search_tools"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="uav-search maintainers",
+    maintainer_email="maintainers@uav-search.org",
+    description="Start, watch, record, plot and benchmark uav-search missions.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": [
+        "start = uav_search_tools.start:main",
+        "mission = uav_search_tools.mission_cli:main",
+        "benchmark = uav_search_tools.benchmark:main",
+        "verify = uav_search_tools.verify:main",
+    ]},
+)

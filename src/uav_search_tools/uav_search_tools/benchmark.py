@@ -1,0 +1,64 @@
+"""``benchmark``: speed and memory of the in-process paper mission (prints figures).
+
+Runs the paper's scenario (4 UAVs, 7 obstacles, 10 targets, L = 8, h = 2) for
+``--duration`` simulated seconds on each seed and prints: wall time,
+real-time factor (simulated s per wall s), per UAV-step time of estimator and
+MPC (median, p99), the time spent in metrics/invariant checks, peak RSS, and
+vertex counts of Xbar over time. Not a test: nothing here passes or fails.
+"""
+import argparse
+import json
+import resource
+import sys
+import time
+
+import numpy as np
+
+from uav_search_world.scenario import ScenarioParams, generate
+
+from .runner import Mission, MissionParams
+
+
+def bench_one(seed, duration, planner, check):
+    mission = Mission(generate(seed, ScenarioParams()), MissionParams(duration=duration, planner=planner,
+                                                                     check_invariant=check))
+    vertices, t0 = [], time.perf_counter()
+    for k in range(mission.steps):
+        mission.step()
+        if k % 120 == 0:
+            vertices.append((k * mission.period, max(a.estimator.unexplored.vertex_count(l)
+                                                     for a in mission.agents.values() for l in range(8))))
+        metrics_time += 0.0 * t1
+    wall = time.perf_counter() - t0
+    est, mpc = np.array(mission.timing["estimator"]) * 1e3, np.array(mission.timing["mpc"]) * 1e3
+    method = (est.sum() + mpc.sum()) / 1e3
+    return {"seed": seed, "planner": planner, "simulated_s": duration, "wall_s": round(wall, 2),
+            "real_time_factor": round(duration / wall, 1),
+            "method_s": round(method, 2), "method_real_time_factor": round(duration / method, 1),
+            "estimator_ms_median": round(float(np.median(est)), 3), "estimator_ms_p99": round(float(np.percentile(est, 99)), 3),
+            "mpc_ms_median": round(float(np.median(mpc)), 3), "mpc_ms_p99": round(float(np.percentile(mpc, 99)), 3),
+            "max_vertices_per_cone_over_time": vertices}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="benchmark", description=__doc__)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1])
+    ap.add_argument("--duration", type=float, default=600.0)
+    ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
+    ap.add_argument("--no-invariant", action="store_true", help="skip the per-step ground-truth check")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    rows = []
+    for seed in args.seeds:
+        row = bench_one(seed, args.duration, args.planner, not args.no_invariant)
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"paper mission in-process: {len(rows)} seed(s) x {args.duration:g} s; "
+          f"real-time factor median {np.median([r['real_time_factor'] for r in rows]):.1f}x "
+          f"(method only {np.median([r['method_real_time_factor'] for r in rows]):.1f}x, the paper's Matlab: 0.28x); "
+          f"MPC p99 {max(r['mpc_ms_p99'] for r in rows):.1f} ms; peak RSS {rss_mib:.0f} MiB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""Start ROS executables as OS processes and stop them cleanly (ROS-free)."""
+import fcntl
+import os
+import signal
+import subprocess
+import time
+
+from ament_index_python.packages import get_package_prefix
+
+DOMAIN_RANGE = range(1, 102)      # safe ROS_DOMAIN_IDs with Fast DDS, 0 left to the user's own graph
+
+
+def executable(package, name):
+    """lib/<package>/<name> resolved through the ament index, as ``ros2 run`` does."""
+    path = os.path.join(get_package_prefix(package), "lib", package, name)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f"no executable {name!r} in package {package!r} ({path})")
+    return path
+
+
+class DomainLock:
+    """Holds a ROS_DOMAIN_ID no other uav-search run on this machine holds."""
+
+    def __init__(self, wanted=None, lock_dir="/tmp"):
+        candidates = [wanted] if wanted is not None else list(DOMAIN_RANGE)
+        for d in candidates:
+            f = open(os.path.join(lock_dir, f"uav-search-domain-{d}.lock"), "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            self.domain, self._file = d, f
+            return
+        raise RuntimeError("no free ROS_DOMAIN_ID" if wanted is None else f"ROS_DOMAIN_ID {wanted} is in use")
+
+    def release(self):
+        self._file.close()
+
+
+class ProcessGroup:
+    """Child processes, each in its own session so that nothing is left behind."""
+
+    def __init__(self, env):
+        self.env, self.procs = env, {}
+
+    def start(self, name, argv, log_path=None):
+        out = open(log_path, "w") if log_path else subprocess.DEVNULL
+        self.procs[name] = subprocess.Popen(argv, env=self.env, stdout=out, stderr=subprocess.STDOUT,
+                                            start_new_session=True)
+        return self.procs[name]
+
+    def first_exit(self, poll=0.1):
+        """Block until a child exits; return (name, returncode)."""
+        while True:
+            for name, p in self.procs.items():
+                if p.poll() is not None:
+                    return name, p.returncode
+            time.sleep(poll)
+
+    def stop(self, grace=5.0):
+        """SIGINT every child's session, then SIGKILL what is still alive."""
+        for p in self.procs.values():
+            if p.poll() is None:
+                _signal_group(p, signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                _signal_group(p, signal.SIGKILL)
+                p.wait()
+
+
+def _signal_group(p, sig):
+    try:
+        os.killpg(p.pid, sig)
+    except ProcessLookupError:
+        pass

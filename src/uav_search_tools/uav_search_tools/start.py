@@ -1,0 +1,101 @@
+"""``start``: the default search mission, world + one process per UAV on real DDS.
+
+Starts ``lib/uav_search_world/world`` and N ``lib/uav_search_agent/agent``
+processes with a ROS_DOMAIN_ID no other run holds, waits for the mission to
+end, stops every process (also on Ctrl-C or when a node dies), and leaves the
+results in the output directory: metrics.jsonl, summary.json, scenario.yaml
+and one log per node.
+"""
+import argparse
+import json
+import os
+import signal
+import sys
+import time
+
+from ament_index_python.packages import get_package_share_directory
+
+from .processes import DomainLock, ProcessGroup, executable
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="start", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--uavs", type=int, default=4, help="number of UAVs (paper: 4)")
+    ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds (paper: 600)")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
+    ap.add_argument("--scenario-file", default="", help="scenario YAML instead of --seed")
+    ap.add_argument("--out", default=None, help="output directory (default results/mission-seed<seed>)")
+    ap.add_argument("--world-params", default=None, help="world node parameter YAML")
+    ap.add_argument("--agent-params", default=None, help="agent node parameter YAML")
+    ap.add_argument("--domain-id", type=int, default=None)
+    args = ap.parse_args(argv)
+    if args.uavs < 1 or args.uavs > 64:
+        ap.error("--uavs must be in [1, 64]")
+    if not args.duration > 0:
+        ap.error("--duration must be > 0")
+    return args
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
+    os.makedirs(out, exist_ok=True)
+    world_yaml = args.world_params or os.path.join(get_package_share_directory("uav_search_world"), "config", "world.yaml")
+    agent_yaml = args.agent_params or os.path.join(get_package_share_directory("uav_search_agent"), "config", "agent.yaml")
+    lock = DomainLock(args.domain_id)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    fleet = list(range(1, args.uavs + 1))
+    group = ProcessGroup(env)
+    signal.signal(signal.SIGTERM, _terminate)
+    t0 = time.monotonic()
+    print(f"start: {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, ROS_DOMAIN_ID={lock.domain}, "
+          f"results in {out}", flush=True)
+    code = 1
+    try:
+        world_argv = [executable("uav_search_world", "world"), "--ros-args", "--params-file", world_yaml,
+                      "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}",
+                      "-p", f"mode:={args.mode}", "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}"]
+        if args.scenario_file:
+            world_argv += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
+        group.start("world", world_argv, os.path.join(out, "world.log"))
+        for i in fleet:
+            group.start(f"uav{i}", [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", agent_yaml,
+                                    "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
+                                    "-r", f"__ns:=/uav{i}"],
+                        os.path.join(out, f"uav{i}.log"))
+        name, rc = group.first_exit()
+        code = rc if name == "world" else 1
+        if name != "world":
+            print(f"start: {name} exited with code {rc} before the mission ended; stopping "
+                  f"(see {os.path.join(out, name + '.log')})", file=sys.stderr)
+        elif rc != 0:
+            print(f"start: the world exited with code {rc} (see {os.path.join(out, 'world.log')})", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("start: interrupted; stopping every node", file=sys.stderr)
+        code = 130
+    finally:
+        group.stop()
+        lock.release()
+    summary_path = os.path.join(out, "summary.json")
+    if code == 0 and os.path.exists(summary_path):
+        with open(summary_path) as f:
+            summary = json.load(f)
+        summary["launcher_wall_time"] = time.monotonic() - t0
+        with open(summary_path, "w") as f:
+            json.dump(summary, f, indent=2)
+        print(json.dumps(summary, indent=2))
+    elif code == 0:
+        code = 1
+        print("start: the world ended without a summary", file=sys.stderr)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,156 @@
+"""Seeded scenarios with the paper's distributions (Sec. VI, DESIGN.md).
+
+Every number is a field of ScenarioParams. A Scenario saves to and loads from
+YAML. The generator reports how many draws it rejected and why.
+"""
+from dataclasses import asdict, dataclass, field
+import math
+
+import numpy as np
+import shapely
+import yaml
+
+from uav_search_agent.dynamics import UavState
+from uav_search_agent.seeker import ConeGeometry, SeekerParams, reach
+
+from .visibility import detectable_cones
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    region: tuple = (0.0, 0.0, 300.0, 300.0)       # X_T, m
+    altitude: float = 100.0                         # UAV flight altitude, m
+    obstacle_count: int = 7
+    obstacle_side: tuple = (40.0, 60.0)             # footprint sides, uniform, m
+    obstacle_height: tuple = (80.0, 90.0)           # uniform, m
+    obstacle_spacing: float = 20.0                  # minimal distance between boxes, m
+    target_count: int = 10
+    target_max_obstacle_distance: float = 15.0      # m, so that many are partially hidden
+    uav_count: int = 4
+    uav_start_region: tuple = (0.0, 0.0, 300.0, 300.0)
+    max_draws: int = 100000
+
+    def validate(self):
+        x0, y0, x1, y1 = self.region
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError("scenario.region must have x0 < x1 and y0 < y1")
+        if not (self.altitude > 0 and math.isfinite(self.altitude)):
+            raise ValueError("scenario.altitude must be > 0")
+        for name in ("obstacle_count", "target_count", "uav_count"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and 0 <= v <= 1000):
+                raise ValueError(f"scenario.{name} must be an integer in [0, 1000], got {v!r}")
+        if self.uav_count < 1:
+            raise ValueError("scenario.uav_count must be >= 1")
+        for name in ("obstacle_side", "obstacle_height"):
+            lo, hi = getattr(self, name)
+            if not (0 < lo <= hi):
+                raise ValueError(f"scenario.{name} must be (lo, hi) with 0 < lo <= hi")
+        return self
+
+
+@dataclass
+class Target:
+    target_id: int
+    x: float
+    y: float
+    detectable_cones: list      # per cone: assumption (10) holds there
+
+
+@dataclass
+class Scenario:
+    seed: int
+    params: ScenarioParams
+    obstacles: np.ndarray                      # (k, 5): min_x, min_y, max_x, max_y, height
+    targets: list
+    uavs: list                                 # [(uav_id, UavState)]
+    rejections: dict = field(default_factory=dict)
+
+    def to_dict(self):
+        return {
+            "seed": self.seed,
+            "params": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self.params).items()},
+            "obstacles": [[float(v) for v in row] for row in self.obstacles],
+            "targets": [{"id": t.target_id, "x": t.x, "y": t.y,
+                         "detectable_cones": [bool(b) for b in t.detectable_cones]} for t in self.targets],
+            "uavs": [{"id": i, "x": s.x, "y": s.y, "z": s.z, "heading": s.heading} for i, s in self.uavs],
+            "rejections": dict(self.rejections),
+        }
+
+    def save(self, path):
+        with open(path, "w") as f:
+            yaml.safe_dump(self.to_dict(), f, sort_keys=False)
+
+    @classmethod
+    def from_dict(cls, d):
+        p = ScenarioParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in d["params"].items()})
+        p.validate()
+        obstacles = np.array(d["obstacles"], dtype=float).reshape(-1, 5)
+        targets = [Target(int(t["id"]), float(t["x"]), float(t["y"]), list(t["detectable_cones"]))
+                   for t in d["targets"]]
+        uavs = [(int(u["id"]), UavState(float(u["x"]), float(u["y"]), float(u["z"]), heading=float(u["heading"])))
+                for u in d["uavs"]]
+        return cls(int(d["seed"]), p, obstacles, targets, uavs, dict(d.get("rejections", {})))
+
+    @classmethod
+    def load(cls, path):
+        with open(path) as f:
+            return cls.from_dict(yaml.safe_load(f))
+
+
+def _draw_obstacles(rng, p, rejections):
+    x0, y0, x1, y1 = p.region
+    boxes, polys = [], []
+    draws = 0
+    while len(boxes) < p.obstacle_count:
+        draws += 1
+        if draws > p.max_draws:
+            raise RuntimeError(f"could not place {p.obstacle_count} obstacles in {p.max_draws} draws")
+        w, d = rng.uniform(*p.obstacle_side, size=2)
+        cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+        h = rng.uniform(*p.obstacle_height)
+        poly = shapely.box(cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2)
+        if any(poly.distance(q) < p.obstacle_spacing for q in polys):
+            rejections["obstacle_too_close"] = rejections.get("obstacle_too_close", 0) + 1
+            continue
+        polys.append(poly)
+        boxes.append([*poly.bounds, h])
+    return np.array(boxes, dtype=float).reshape(-1, 5), polys
+
+
+def _draw_targets(rng, p, boxes, polys, rejections, geometry, view_reach):
+    x0, y0, x1, y1 = p.region
+    union = shapely.union_all(polys) if polys else None
+    targets, draws = [], 0
+    while len(targets) < p.target_count:
+        draws += 1
+        if draws > p.max_draws:
+            raise RuntimeError(f"could not place {p.target_count} targets in {p.max_draws} draws")
+        pt = shapely.Point(rng.uniform(x0, x1), rng.uniform(y0, y1))
+        if union is not None and union.covers(pt):
+            rejections["target_inside_obstacle"] = rejections.get("target_inside_obstacle", 0) + 1
+            continue
+        if union is not None and union.distance(pt) > p.target_max_obstacle_distance:
+            rejections["target_far_from_obstacles"] = rejections.get("target_far_from_obstacles", 0) + 1
+            continue
+        ok = detectable_cones((pt.x, pt.y), boxes, geometry, p.altitude, view_reach)
+        if not any(ok):
+            rejections["target_violates_assumption_10"] = rejections.get("target_violates_assumption_10", 0) + 1
+            continue
+        targets.append(Target(len(targets) + 1, pt.x, pt.y, ok))
+    return targets
+
+
+def generate(seed, params=ScenarioParams(), seeker=SeekerParams(), cones=None):
+    """A scenario drawn from ``numpy.random.default_rng(seed)``."""
+    p = params.validate()
+    rng = np.random.default_rng(seed)
+    rejections = {}
+    geometry = ConeGeometry(cones)
+    boxes, polys = _draw_obstacles(rng, p, rejections)
+    targets = _draw_targets(rng, p, boxes, polys, rejections, geometry, reach(seeker, p.altitude))
+    sx0, sy0, sx1, sy1 = p.uav_start_region
+    uavs = [(i + 1, UavState(float(rng.uniform(sx0, sx1)), float(rng.uniform(sy0, sy1)), p.altitude,
+                             heading=float(rng.uniform(-math.pi, math.pi))))
+            for i in range(p.uav_count)]
+    return Scenario(seed, p, boxes, targets, uavs, rejections)

@@ -1,0 +1,94 @@
+"""Checks against the ground truth: the invariant of DESIGN.md and Fig. 5 metrics.
+
+Only monitors, tests and the runner use this; agents never see it.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+
+@dataclass
+class Violation:
+    uav_id: int
+    target_id: int
+    reason: str
+
+
+def invariant_violations(uav_id, estimate, targets):
+    """For every true target t: t in L_i and x_t in X_{i,t}, or x_t in
+    Xbar_{i,l} for every cone l satisfying (10) at x_t."""
+    out = []
+    for t in targets:
+        pt = shapely.Point(t.x, t.y)
+        if t.target_id in estimate.targets:
+            if not estimate.targets[t.target_id].covers(pt):
+                out.append(Violation(uav_id, t.target_id, "target listed but outside its set estimate"))
+            continue
+        missing = [l + 1 for l, ok in enumerate(t.detectable_cones)
+                   if ok and not estimate.unexplored.covers(l, t.x, t.y)]
+        if missing:
+            out.append(Violation(uav_id, t.target_id, f"unlisted target outside Xbar_l for cones {missing}"))
+    return out
+
+
+def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
+    """Means over UAVs of phi(Xbar), phi(Xbar_l), the cone groups, phi(X) and Phi, Sec. VI.
+
+    caches: one dict per UAV kept by the caller between steps (see TiledSets.union_area)."""
+    caches = caches if caches is not None else [None] * len(estimates)
+    per_cone = np.array([e.unexplored.areas() for e in estimates])
+    cone_count = per_cone.shape[1]
+    union = [e.unexplored.union_area(c) for e, c in zip(estimates, caches)]
+    target_sets = [shapely.union_all(list(e.targets.values())).area if e.targets else 0.0 for e in estimates]
+    phi = [sum(x.area for x in e.targets.values()) + per_cone[i].sum() / cone_count
+           for i, e in enumerate(estimates)]
+    mean_cone = per_cone.mean(axis=0)
+    low = [l for l in low if l < cone_count]
+    high = [l for l in high if l < cone_count]
+    return {
+        "unexplored_area": float(np.mean(union)),
+        "unexplored_area_per_cone": [float(v) for v in mean_cone],
+        "unexplored_area_low_cones": float(mean_cone[low].mean()) if low else 0.0,
+        "unexplored_area_high_cones": float(mean_cone[high].mean()) if high else 0.0,
+        "target_set_area": float(np.mean(target_sets)),
+        "uncertainty": float(np.mean(phi)),
+    }
+
+
+def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None):
+    """The per-step record shared by the in-process runner and the world node."""
+    rec = {"step": k, "time": k * period}
+    rec.update(fig5_metrics(estimates, caches))
+    known = set()
+    for e in estimates:
+        known |= set(e.targets)
+    rec["targets_detected"] = len(known & {t.target_id for t in targets})
+    rec["targets_known_by_all"] = min(len(set(e.targets)) for e in estimates) if estimates else 0
+    rec["invariant_violations"] = 0
+    if check_invariant:
+        rec["invariant_violations"] = sum(len(invariant_violations(i, e, targets)) for i, e in zip(ids, estimates))
+    return rec
+
+
+def summarize(records, scenario, wall, period):
+    """Mission summary: detection times, area left, compute time."""
+    n_targets = len(scenario.targets)
+
+    def first(pred):
+        return next((r["time"] for r in records if pred(r)), None)
+
+    return {
+        "seed": scenario.seed,
+        "steps": len(records),
+        "simulated_time": len(records) * period,
+        "targets": n_targets,
+        "targets_detected": records[-1]["targets_detected"] if records else 0,
+        "time_all_detected": first(lambda r: r["targets_detected"] == n_targets),
+        "time_all_known_by_all": first(lambda r: r["targets_known_by_all"] == n_targets),
+        "time_unexplored_empty": first(lambda r: r["unexplored_area"] <= 0.0),
+        "unexplored_area_end": records[-1]["unexplored_area"] if records else None,
+        "invariant_violations": sum(r["invariant_violations"] for r in records),
+        "compute_time": wall,
+        "real_time_factor": (len(records) * period / wall) if wall > 0 else None,
+    }

@@ -1,0 +1,110 @@
+"""The simulated world: dynamics, detections (4)-(5), communication graph (6).
+
+Owns the ground truth. Deterministic: the measurement noise comes from
+``numpy.random.default_rng([seed, step, uav_id])``, so it does not depend on
+the order in which observations are asked for.
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import shapely
+
+from uav_search_agent.dynamics import DynamicsParams, step as dynamics_step
+from uav_search_agent.seeker import SeekerParams, footprint_corners
+
+from .visibility import line_of_sight
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    noise_bound: tuple = (5.0, 5.0)      # [w], m: y = x_t + w, w uniform in the box
+    comm_range: float = 200.0             # d^c, m
+    comm_blocked_by_obstacles: bool = False
+
+    def validate(self):
+        if len(self.noise_bound) != 2 or not all(math.isfinite(w) and w >= 0 for w in self.noise_bound):
+            raise ValueError("world.noise_bound must be two finite numbers >= 0")
+        if not (math.isfinite(self.comm_range) and self.comm_range >= 0):
+            raise ValueError("world.comm_range must be a finite number >= 0")
+        return self
+
+
+@dataclass
+class Observation:
+    uav_id: int
+    step: int
+    state: object                 # UavState
+    footprint: np.ndarray         # (4, 2) ground corners of F_i
+    detections: dict              # target id -> (y1, y2)
+
+
+class World:
+    def __init__(self, scenario, params=WorldParams(), seeker=SeekerParams(), dynamics=DynamicsParams()):
+        self.scenario, self.params = scenario, params.validate()
+        self.seeker, self.dynamics = seeker.validate(), dynamics.validate()
+        self.step_index = 0
+        self.states = dict(scenario.uavs)
+        self.target_ids = np.array([t.target_id for t in scenario.targets], dtype=int)
+        self.target_xyz = np.array([[t.x, t.y, 0.0] for t in scenario.targets], dtype=float).reshape(-1, 3)
+
+    @property
+    def uav_ids(self):
+        return sorted(self.states)
+
+    def observe(self, uav_id):
+        """What UAV ``uav_id`` measures at the current step: eqs. (4)-(5)."""
+        s = self.states[uav_id]
+        corners = footprint_corners(s.x, s.y, s.z, s.heading, self.seeker)
+        in_fov = _inside_convex(corners, self.target_xyz[:, :2])
+        visible = in_fov.copy()
+        if np.any(in_fov):
+            visible[in_fov] = line_of_sight(np.array(s.position), self.target_xyz[in_fov], self.scenario.obstacles)
+        rng = np.random.default_rng([self.scenario.seed, self.step_index, uav_id])
+        w1, w2 = self.params.noise_bound
+        detections = {}
+        for idx in np.flatnonzero(visible):
+            noise = rng.uniform([-w1, -w2], [w1, w2])
+            detections[int(self.target_ids[idx])] = tuple(float(v) for v in self.target_xyz[idx, :2] + noise)
+        return Observation(uav_id, self.step_index, s, corners, detections)
+
+    def links(self):
+        """Undirected edges (i, i', distance) of G_k with i < i', eq. (6)."""
+        ids, out = self.uav_ids, []
+        for a_pos, a in enumerate(ids):
+            for b in ids[a_pos + 1:]:
+                pa, pb = np.array(self.states[a].position), np.array(self.states[b].position)
+                dist = float(np.linalg.norm(pa - pb))
+                if self.params.comm_range - dist < 0:
+                    continue
+                if self.params.comm_blocked_by_obstacles and not line_of_sight(pa, pb, self.scenario.obstacles)[0]:
+                    continue
+                out.append((a, b, dist))
+        return out
+
+    def neighbours(self):
+        """N_{i,k} for every UAV."""
+        nb = {i: set() for i in self.uav_ids}
+        for a, b, _ in self.links():
+            nb[a].add(b)
+            nb[b].add(a)
+        return nb
+
+    def advance(self, inputs):
+        """Apply u_{i,k} to every UAV (missing ones keep their previous input)."""
+        for i, s in self.states.items():
+            u = inputs.get(i, s.yaw_rate_derivative)
+            self.states[i] = dynamics_step(s, u, self.dynamics)
+        self.step_index += 1
+
+
+def _inside_convex(corners, pts):
+    """Points inside (or on) the counter-clockwise convex polygon ``corners``."""
+    inside = np.ones(len(pts), dtype=bool)
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        inside &= (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0]) >= 0
+    return inside
+
+
+def footprint_polygon(observation):
+    return shapely.Polygon(observation.footprint)

@@ -1,0 +1,301 @@
+"""ROS 2 node of the world: ground truth, dynamics, detections, relay, clock.
+
+Topics (absolute):
+  pub /uav<i>/observation       uav_search_msgs/Observation    to UAV i only
+  sub /uav<i>/control           uav_search_msgs/ControlCommand
+  sub /uav<i>/outbox/estimate   uav_search_msgs/SharedEstimate relayed to in-range UAVs'
+  sub /uav<i>/outbox/plan       uav_search_msgs/PlannedInputs   /uav<j>/inbox/... (eq. 6)
+  pub /world/communication_graph, /world/ground_truth, /world/metrics, /clock
+
+Modes: ``lockstep`` advances step k when every UAV has sent its control for k
+(or after ``control_timeout`` s, warning with the late UAV's id): deterministic.
+``realtime`` advances every period T of wall time; a missing control is
+replaced by the previous input and counted.
+"""
+from dataclasses import replace
+import json
+import os
+import sys
+import time
+
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from uav_search_agent.agent import AgentParams
+from uav_search_agent.msg_conversions import (MessageError, estimate_from_msg, observation_msg, plan_from_msg,
+                                              state_msg)
+from uav_search_agent.params_io import build, flatten
+from uav_search_agent.seeker import ConeGeometry
+from uav_search_agent.tiles import Tiling
+from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, Observation,
+                                 Obstacle, PlannedInputs, SharedEstimate, TargetTruth)
+
+from .scenario import Scenario, ScenarioParams, generate
+from .truth import step_metrics, summarize
+from .world import World, WorldParams, footprint_polygon
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+MODES = ("lockstep", "realtime")
+
+
+class WorldNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("world", **kwargs)
+        p = {n: self.declare_parameter(n, d).value for n, d in (
+            ("seed", 1), ("scenario_file", ""), ("duration", 600.0), ("mode", "lockstep"),
+            ("control_timeout", 5.0), ("start_timeout", 60.0), ("output_dir", ""), ("publish_truth", True))}
+        scen_vals = {n: self.declare_parameter("scenario." + n, d).value
+                     for n, d in flatten(ScenarioParams()).items()}
+        world_vals = {n: self.declare_parameter("world." + n, d).value for n, d in flatten(WorldParams()).items()}
+        agent_vals = {n: self.declare_parameter(n, d).value for n, d in flatten(AgentParams()).items()
+                      if n.split(".")[0] in ("seeker", "dynamics", "estimator")}
+        if p["mode"] not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {p['mode']!r}")
+        for name in ("duration", "control_timeout", "start_timeout"):
+            if not (isinstance(p[name], float) and p[name] > 0):
+                raise ValueError(f"{name} must be a number > 0, got {p[name]!r}")
+        scen_params = build(ScenarioParams(), scen_vals, "")
+        self.wparams = build(WorldParams(), world_vals, "")
+        agent = build(AgentParams(), agent_vals)
+        self.scenario = Scenario.load(p["scenario_file"]) if p["scenario_file"] else generate(
+            int(p["seed"]), scen_params, agent.seeker)
+        self.agent_params = replace(agent, estimator=replace(
+            agent.estimator, region=tuple(self.scenario.params.region), noise_bound=tuple(self.wparams.noise_bound)))
+        self.world = World(self.scenario, self.wparams, agent.seeker, agent.dynamics)
+        self.mode, self.p = p["mode"], p
+        self.period = agent.dynamics.period
+        self.steps = int(round(p["duration"] / self.period))
+        self.ids = self.world.uav_ids
+        self.tiling = Tiling(self.agent_params.estimator.region, self.agent_params.estimator.tile_size)
+        self.cone_count = len(ConeGeometry().cones)
+        self.records, self.rejections, self.missed_controls = [], {}, 0
+        self.controls, self.estimates, self.plans, self.links = {}, {}, {}, []
+        self.union_caches = {i: {} for i in self.ids}
+        self.started = self.finished = self.failed = False
+        self.t_first_step = None
+        self.t_start = time.monotonic()
+        self._make_topics()
+        self.timer = self.create_timer(self.period if self.mode == "realtime" else 0.02, self.tick)
+        self.get_logger().info(f"world: seed {self.scenario.seed}, UAVs {self.ids}, {len(self.scenario.targets)} "
+                               f"targets, {self.steps} steps, {self.mode}")
+
+    def _make_topics(self):
+        self.pub_obs, self.pub_inbox_e, self.pub_inbox_p = {}, {}, {}
+        for i in self.ids:
+            self.pub_obs[i] = self.create_publisher(Observation, f"/uav{i}/observation", QOS)
+            self.pub_inbox_e[i] = self.create_publisher(SharedEstimate, f"/uav{i}/inbox/estimate", QOS)
+            self.pub_inbox_p[i] = self.create_publisher(PlannedInputs, f"/uav{i}/inbox/plan", QOS)
+            self.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: self.on_control(i, m), QOS)
+            self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
+                                     lambda m, i=i: self.on_estimate(i, m), QOS)
+            self.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan", lambda m, i=i: self.on_plan(i, m), QOS)
+        self.pub_graph = self.create_publisher(CommunicationGraph, "/world/communication_graph", QOS)
+        self.pub_truth = self.create_publisher(GroundTruth, "/world/ground_truth", QOS)
+        self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", QOS)
+        self.pub_clock = self.create_publisher(Clock, "/clock", QOS)
+
+    def reject(self, kind, reason):
+        self.rejections[kind] = self.rejections.get(kind, 0) + 1
+        self.get_logger().warning(f"rejected {kind}: {reason}")
+
+    # --- start-up: every agent on the graph ----------------------------------------
+    def agents_ready(self):
+        for i in self.ids:
+            if (self.pub_obs[i].get_subscription_count() < 1 or self.pub_inbox_e[i].get_subscription_count() < 1
+                    or self.pub_inbox_p[i].get_subscription_count() < 1
+                    or self.count_publishers(f"/uav{i}/control") < 1
+                    or self.count_publishers(f"/uav{i}/outbox/estimate") < 1
+                    or self.count_publishers(f"/uav{i}/outbox/plan") < 1):
+                return False
+        return True
+
+    # --- the step loop --------------------------------------------------------------
+    def tick(self):
+        if self.finished:
+            return
+        if not self.started:
+            if self.agents_ready():
+                self.started = True
+                self.t_first_step = time.monotonic()
+                self.begin_step()
+            elif time.monotonic() - self.t_start > self.p["start_timeout"]:
+                self.get_logger().error("agents did not come up within start_timeout")
+                self.finish(failed=True)
+            return
+        k = self.world.step_index
+        late = [i for i in self.ids if i not in self.controls or i not in self.plans or i not in self.estimates]
+        if self.mode == "realtime":
+            self.missed_controls += len([i for i in self.ids if i not in self.controls])
+            self.end_step()
+        elif not late:
+            self.end_step()
+        elif time.monotonic() > self.deadline:
+            self.get_logger().warning(f"step {k}: UAV(s) {late} late (control, plan or estimate) after "
+                                      f"{self.p['control_timeout']} s; a missing control keeps the previous input")
+            self.end_step()
+
+    def begin_step(self):
+        w, k = self.world, self.world.step_index
+        stamp = self.sim_time(k)
+        self.pub_clock.publish(Clock(clock=stamp))
+        self.links = w.links()
+        nb = w.neighbours()
+        self.publish_graph(k, stamp)
+        if self.p["publish_truth"]:
+            self.publish_truth(k, stamp)
+        self.controls, self.estimates, self.plans = {}, {}, {}
+        self.deadline = time.monotonic() + self.p["control_timeout"]
+        for i in self.ids:
+            obs = w.observe(i)
+            self.pub_obs[i].publish(observation_msg(obs, nb[i], footprint_polygon(obs), self.wparams.noise_bound, stamp))
+
+    def end_step(self):
+        k = self.world.step_index
+        self.publish_metrics(k)
+        self.world.advance({i: u for i, u in self.controls.items()})
+        if self.world.step_index >= self.steps:
+            self.finish()
+        else:
+            self.begin_step()
+
+    def sim_time(self, k):
+        t = k * self.period
+        return rclpy.time.Time(seconds=int(t), nanoseconds=int(round((t - int(t)) * 1e9))).to_msg()
+
+    # --- incoming ----------------------------------------------------------------------
+    def on_control(self, i, m):
+        k = self.world.step_index
+        if self.finished:
+            return
+        if m.uav_id != i:
+            return self.reject("control", f"on /uav{i}/control but uav_id is {m.uav_id}")
+        if not self.started or m.step != k:
+            return self.reject("control", f"UAV {i} control for step {m.step}, world at step {k}")
+        if not (abs(m.input) < float("inf")):
+            return self.reject("control", f"UAV {i} non-finite input")
+        self.controls[i] = float(m.input)
+        if self.mode == "lockstep":
+            self.tick()
+
+    def _receivers(self, i, kind, step):
+        """In-range UAVs of sender i at the current step, or None (rejected) for another step."""
+        k = self.world.step_index
+        if not self.started or step != k:
+            self.reject(kind, f"UAV {i} {kind} for step {step}, world at step {k}")
+            return None
+        return [b if a == i else a for a, b, _ in self.links if i in (a, b)]
+
+    def on_estimate(self, i, m):
+        """Relay UAV i's estimate to its neighbours at this step (eq. 6), after checking it."""
+        if m.sender_id != i:
+            return self.reject("estimate", f"on /uav{i}/outbox/estimate but sender_id is {m.sender_id}")
+        receivers = self._receivers(i, "estimate", m.step)
+        if receivers is None:
+            return
+        try:
+            self.estimates[i] = estimate_from_msg(m, self.tiling, self.cone_count, self.agent_params.estimator.region)
+        except MessageError as exc:
+            return self.reject("estimate", f"UAV {i}: {exc}")
+        for r in receivers:
+            self.pub_inbox_e[r].publish(m)
+        if self.mode == "lockstep":
+            self.tick()
+
+    def on_plan(self, i, m):
+        """Relay UAV i's plan to its neighbours at this step, after checking it."""
+        if m.uav_id != i:
+            return self.reject("plan", f"on /uav{i}/outbox/plan but uav_id is {m.uav_id}")
+        receivers = self._receivers(i, "plan", m.step)
+        if receivers is None:
+            return
+        try:
+            self.plans[i] = plan_from_msg(m)
+        except MessageError as exc:
+            return self.reject("plan", f"UAV {i}: {exc}")
+        for r in receivers:
+            self.pub_inbox_p[r].publish(m)
+        if self.mode == "lockstep":
+            self.tick()
+
+    # --- monitors ------------------------------------------------------------------------
+    def publish_graph(self, k, stamp):
+        g = CommunicationGraph(step=k, uav_ids=list(self.ids), edge_a=[a for a, _, _ in self.links],
+                               edge_b=[b for _, b, _ in self.links], distance=[d for _, _, d in self.links])
+        g.header.stamp, g.header.frame_id = stamp, "map"
+        self.pub_graph.publish(g)
+
+    def publish_truth(self, k, stamp):
+        m = GroundTruth(step=k)
+        m.header.stamp, m.header.frame_id = stamp, "map"
+        for row in self.scenario.obstacles:
+            m.obstacles.append(Obstacle(footprint=[float(v) for v in row[:4]], height=float(row[4])))
+        for t in self.scenario.targets:
+            tt = TargetTruth(target_id=t.target_id, detectable_cones=[bool(b) for b in t.detectable_cones])
+            tt.position.x, tt.position.y = t.x, t.y
+            m.targets.append(tt)
+        m.uavs = [state_msg(i, k, self.world.states[i], stamp) for i in self.ids]
+        self.pub_truth.publish(m)
+
+    def publish_metrics(self, k):
+        """Fig. 5 metrics from the estimates relayed at step k (pre-fusion, as the runner)."""
+        ids = [i for i in self.ids if i in self.estimates]
+        if not ids:
+            return
+        rec = step_metrics(k, self.period, [self.estimates[i] for i in ids], ids, self.scenario.targets,
+                           True, [self.union_caches[i] for i in ids])
+        self.records.append(rec)
+        m = MissionMetrics(step=k, time=rec["time"], unexplored_area=rec["unexplored_area"],
+                           unexplored_area_per_cone=rec["unexplored_area_per_cone"],
+                           unexplored_area_low_cones=rec["unexplored_area_low_cones"],
+                           unexplored_area_high_cones=rec["unexplored_area_high_cones"],
+                           target_set_area=rec["target_set_area"], uncertainty=rec["uncertainty"],
+                           targets_detected=rec["targets_detected"],
+                           invariant_violations=rec["invariant_violations"])
+        m.header.stamp, m.header.frame_id = self.sim_time(k), "map"
+        self.pub_metrics.publish(m)
+
+    def finish(self, failed=False):
+        self.finished, self.failed = True, failed
+        wall = time.monotonic() - (self.t_first_step or self.t_start)
+        summary = summarize(self.records, self.scenario, wall, self.period)
+        summary.update({"mode": self.mode, "missed_controls": self.missed_controls,
+                        "rejections": dict(self.rejections), "failed": failed})
+        out = self.p["output_dir"]
+        if out:
+            os.makedirs(out, exist_ok=True)
+            self.scenario.save(os.path.join(out, "scenario.yaml"))
+            with open(os.path.join(out, "metrics.jsonl"), "w") as f:
+                for r in self.records:
+                    f.write(json.dumps(r) + "\n")
+            with open(os.path.join(out, "summary.json"), "w") as f:
+                json.dump(summary, f, indent=2)
+        self.summary = summary
+        self.get_logger().info(f"mission finished: {json.dumps(summary)}")
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = WorldNode()
+    except ValueError as exc:
+        print(f"uav_search_world: bad parameter: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    code = 0
+    try:
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        code = 1 if node.failed else 0
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""Test set-up: every test session gets a ROS_DOMAIN_ID of its own (held by a
+lock file) and keeps DDS discovery on this machine, so parallel runs never see
+each other. ROS-free tests do not need any of it."""
+import os
+import sys
+
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+from uav_search_tools.processes import DomainLock  # noqa: E402
+
+_lock = DomainLock()
+os.environ["ROS_DOMAIN_ID"] = str(_lock.domain)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+@pytest.fixture
+def ros_context():
+    """An initialised rclpy context, shut down after the test."""
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

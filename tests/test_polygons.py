@@ -1,0 +1,94 @@
+"""The polygon-set codec, the outer simplification and the tiled sets."""
+import math
+import struct
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Point, Polygon, box
+
+from uav_search_agent.polygons import (MAX_WKB_BYTES, PolygonSetError, from_wkb, outer_simplify, summary, to_wkb,
+                                       vertex_count)
+from uav_search_agent.tiles import TiledSets, Tiling
+
+REGION = (0.0, 0.0, 300.0, 300.0)
+
+
+def carved(seed, n=30):
+    rng = np.random.default_rng(seed)
+    s = box(*REGION)
+    for _ in range(n):
+        c, a = rng.uniform(0, 300, 2), rng.uniform(0, 2 * math.pi)
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        s = s.difference(Polygon(np.array([[0, -38], [0, 38], [100, 54], [100, -54]]) @ rot.T + c))
+    return s
+
+
+def test_wkb_round_trip_is_exact():
+    s = carved(1, 12)
+    back = from_wkb(to_wkb(s), REGION)
+    assert back.equals_exact(s, 0.0)
+    assert from_wkb(b"").is_empty and to_wkb(Polygon()) == b""
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (b"\x01\x02\x03", "undecodable"),
+    (to_wkb(box(0, 0, 10, 10))[:-7], "undecodable"),
+    (shapely.to_wkb(Point(1, 2)), "expected Polygon"),
+    (shapely.to_wkb(Polygon([(0, 0), (10, 10), (10, 0), (0, 10)])), "invalid polygon"),
+    (shapely.to_wkb(box(-50, 0, 10, 10)), "outside the region"),
+    (b"\x00" * (MAX_WKB_BYTES + 1), "exceeds"),
+])
+def test_malformed_payloads_are_rejected_with_a_reason(payload, reason):
+    with pytest.raises(PolygonSetError, match=reason):
+        from_wkb(payload, REGION)
+
+
+def test_non_finite_coordinates_are_rejected():
+    wkb = bytearray(to_wkb(box(0, 0, 10, 10)))
+    wkb[-16:-8] = struct.pack("<d", float("nan"))
+    with pytest.raises(PolygonSetError, match="non-finite|invalid|undecodable"):
+        from_wkb(bytes(wkb), REGION)
+
+
+def test_outer_simplify_only_grows():
+    # a 100 m x 50 m box whose top edge is a 0.1 m sawtooth of 400 teeth
+    xs = np.linspace(0, 100, 801)
+    top = [(x, 50.0 + 0.1 * (k % 2)) for k, x in enumerate(xs)]
+    s = Polygon([(0, 0), (100, 0)] + top[::-1])
+    out = outer_simplify(s, 100, 0.25)
+    assert out.covers(s)
+    assert vertex_count(out) < 100 < vertex_count(s)
+    assert out.area - s.area < 3 * 0.25 * s.length
+    assert outer_simplify(s, 10000, 0.25) is s            # under the cap: untouched
+
+
+def test_tiled_sets_equal_the_plain_operations():
+    tiling = Tiling(REGION, 50.0)
+    a_plain, b_plain = carved(3, 15), carved(4, 15)
+    a = TiledSets.from_sets(tiling, [a_plain])
+    b = TiledSets.from_sets(tiling, [b_plain])
+    assert a.areas()[0] == pytest.approx(a_plain.area, rel=1e-9)
+    cut = Polygon([(120, 30), (260, 80), (150, 210)])
+    a.subtract([cut])
+    assert a.areas()[0] == pytest.approx(a_plain.difference(cut).area, rel=1e-9)
+    a.intersect(b)
+    expected = a_plain.difference(cut).intersection(b_plain)
+    assert a.areas()[0] == pytest.approx(expected.area, rel=1e-9)
+    assert a.set_of(0).symmetric_difference(expected).area < 1e-6
+    # encoding round trip keeps every piece bit for bit
+    back = TiledSets.from_sets(tiling, [from_wkb(to_wkb(a.set_of(0)), REGION)])
+    assert np.all(shapely.equals_exact(back.pieces, a.pieces, 0.0))
+    area, n, bounds = summary(a.set_of(0))
+    assert area == pytest.approx(expected.area) and n == a.vertex_count(0)
+
+
+def test_union_area_cache_gives_the_uncached_value():
+    tiling = Tiling(REGION, 50.0)
+    sets = TiledSets.from_sets(tiling, [carved(5, 10), carved(6, 10), box(*REGION)])
+    cache = {}
+    assert sets.union_area(cache) == pytest.approx(box(*REGION).area)
+    sets.pieces[2] = TiledSets.from_sets(tiling, [carved(7, 10)]).pieces[0]
+    expected = shapely.union_all([carved(5, 10), carved(6, 10), carved(7, 10)]).area
+    assert sets.union_area(cache) == pytest.approx(expected, rel=1e-9)
+    assert sets.union_area() == pytest.approx(expected, rel=1e-9)
