@@ -19,17 +19,16 @@ from collections import Counter
 import sys
 import time
 
-import rclpy
-import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 
 from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
 
 from .agent import Agent, AgentParams
-from .msg_conversions import (MessageError, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
+from .msg_conversions import (MessageError, SetDecoder, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
                               plan_from_msg, plan_msg, state_from_msg)
 from .params_io import build, flatten
+from .ros_main import run
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
@@ -57,7 +56,7 @@ class AgentNode(Node):
         params = build(AgentParams(), values)
         self.uav_id = uav_id
         self.agent = Agent(uav_id, params, fleet=fleet)
-        self.region = params.estimator.region
+        self.decoder = SetDecoder(params.estimator.region)
         self.rejections = Counter()
         self.step = None
         self.held_observation = None
@@ -122,7 +121,7 @@ class AgentNode(Node):
         try:
             sender, step = int(msg.sender_id), int(msg.step)
             self._check_sender("estimate", sender, step)
-            est = estimate_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.region,
+            est = estimate_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.decoder,
                                     self.agent.params.estimator.max_vertices,
                                     self.agent.params.estimator.simplify_tolerance)
         except MessageError as exc:
@@ -133,14 +132,14 @@ class AgentNode(Node):
     def on_plan(self, msg):
         try:
             sender, step = int(msg.uav_id), int(msg.step)
-            self._check_sender("plan", sender, step)
             plan = plan_from_msg(msg)
             if len(plan[1]) == 0:
                 raise MessageError("plan with no inputs")
+            if sender > self.uav_id:
+                return      # a broadcast this UAV never uses: only lower ids plan before it (Sec. V)
+            self._check_sender("plan", sender, step)
         except MessageError as exc:
             return self.reject("plan", str(exc))
-        if sender > self.uav_id:
-            return          # a valid broadcast; only lower ids plan before this UAV (Sec. V)
         self.plans[(step, sender)] = plan
         self.progress()
 
@@ -182,21 +181,7 @@ class AgentNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = AgentNode()
-    except ValueError as exc:
-        print(f"uav_search_agent: bad parameter: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run(AgentNode, "uav_search_agent", args=args)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ yaw-rate derivative a. Per period T, with n sub-steps of T_d = T / n:
 |u| <= input_bound and |r| <= yaw_rate_bound (r is clipped). The default
 yaw-rate bound 0.3 rad/s gives a minimum turn radius V / r = 55 m.
 """
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
 
@@ -55,15 +55,16 @@ def step(state, u, params):
     dt = params.period / params.substeps
     x, y, z = state.x, state.y, state.z
     psi, r, gamma = state.heading, state.yaw_rate, state.flight_path_angle
-    v = params.speed
+    vh, vz = params.speed * math.cos(gamma), params.speed * math.sin(gamma)
+    r_max = params.yaw_rate_bound
+    cos, sin = math.cos, math.sin
     for _ in range(params.substeps):
-        x += dt * v * math.cos(gamma) * math.cos(psi)
-        y += dt * v * math.cos(gamma) * math.sin(psi)
-        z += dt * v * math.sin(gamma)
+        x += dt * vh * cos(psi)
+        y += dt * vh * sin(psi)
+        z += dt * vz
         psi += dt * r
-        r = max(-params.yaw_rate_bound, min(params.yaw_rate_bound, r + dt * a))
-    psi = math.atan2(math.sin(psi), math.cos(psi))
-    return replace(state, x=x, y=y, z=z, heading=psi, yaw_rate=r, yaw_rate_derivative=a)
+        r = max(-r_max, min(r_max, r + dt * a))
+    return UavState(x, y, z, gamma, math.atan2(sin(psi), cos(psi)), r, a)
 
 
 def rollout(state, inputs, params):

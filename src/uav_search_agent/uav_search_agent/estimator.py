@@ -11,6 +11,7 @@ assumption (10) at x_t.
 from dataclasses import dataclass, field
 import math
 
+import shapely
 from shapely.geometry import box
 
 from .polygons import EMPTY, outer_simplify, polygonal
@@ -99,6 +100,8 @@ class SetMembershipEstimator:
             if mine is None:
                 self.targets[j] = xj
                 continue
+            if mine.equals_exact(xj, 0.0):         # sets are kept in normal form
+                continue
             both = self._tidy(mine.intersection(xj))
             self.targets[j] = both if not both.is_empty else mine    # rounding guard, as in update
         self.unexplored.intersect(estimate.unexplored)
@@ -117,7 +120,8 @@ class SetMembershipEstimator:
         return sum(x.area for x in self.targets.values()) + float(self.unexplored.areas().sum()) / self.cone_count
 
     def _tidy(self, geom):
+        """Polygonal part, sound outer simplification above the vertex cap, normal form."""
         geom = polygonal(geom)
         if geom.is_empty:
             return EMPTY
-        return outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance)
+        return shapely.normalize(outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance))

@@ -14,7 +14,7 @@ import shapely
 
 from .cones import classify
 from .dynamics import rollout
-from .seeker import footprint_corners, fov_orientation
+from .seeker import footprint_corners, fov_orientation, reach
 
 
 @dataclass(frozen=True)
@@ -52,14 +52,21 @@ class MpcParams:
 
 
 class UnexploredRaster:
-    """Boolean (L, ny * nx) raster of the Xbar_l over the region: True = unexplored."""
+    """Boolean (L, NY * NX) raster of the Xbar_l: True = unexplored.
 
-    def __init__(self, tiled, cell):
+    The grid covers the region plus a margin wider than the footprint's
+    reach (never unexplored), so a footprint template needs no clipping.
+    """
+
+    def __init__(self, tiled, cell, margin):
         x0, y0, x1, y1 = tiled.tiling.region
-        self.x0, self.y0, self.cell = x0, y0, cell
-        self.nx, self.ny = int(math.ceil((x1 - x0) / cell)), int(math.ceil((y1 - y0) / cell))
-        self.cx = x0 + (np.arange(self.nx) + 0.5) * cell
-        self.cy = y0 + (np.arange(self.ny) + 0.5) * cell
+        self.cell, self.margin = cell, int(math.ceil(margin / cell)) + 1
+        m = self.margin
+        self.x0, self.y0 = x0 - m * cell, y0 - m * cell
+        self.nx = int(math.ceil((x1 - x0) / cell)) + 2 * m
+        self.ny = int(math.ceil((y1 - y0) / cell)) + 2 * m
+        self.cx = self.x0 + (np.arange(self.nx) + 0.5) * cell
+        self.cy = self.y0 + (np.arange(self.ny) + 0.5) * cell
         gx, gy = np.meshgrid(self.cx, self.cy)
         gx, gy = gx.ravel(), gy.ravel()
         b = tiled.tiling.bounds
@@ -70,7 +77,8 @@ class UnexploredRaster:
         self.gx, self.gy = gx, gy
         self.masks = np.zeros((len(tiled), self.nx * self.ny), dtype=bool)
         self._ids = np.zeros(tiled.pieces.shape, dtype=np.int64)
-        self.masks[:] = True
+        for t, cells in enumerate(self.tile_cells):
+            self.masks[:, cells] = True
         self.sync(tiled)
 
     def sync(self, tiled):
@@ -104,10 +112,10 @@ class FootprintTemplates:
         self._cache = self._shared.setdefault((seeker, cone_key, cell, bins), {})
 
     def get(self, heading, altitude):
-        b = int(round(heading / (2 * math.pi) * self.bins)) % self.bins
-        key = (b, round(float(altitude), 6))
+        """(di, dj, cone) of the cells the footprint sees, for the heading's bin."""
+        key = self._bin_key(heading, altitude)
         if key not in self._cache:
-            self._cache[key] = self._build(b * 2 * math.pi / self.bins, altitude)
+            self._cache[key] = self._build(key[0] * 2 * math.pi / self.bins, altitude)
         return self._cache[key]
 
     def _build(self, heading, altitude):
@@ -125,6 +133,19 @@ class FootprintTemplates:
         ok = cone >= 0
         return di[ok], dj[ok], cone[ok]
 
+    def keys(self, heading, altitude, nx, ncell):
+        """(keys, extent): the template as flat raster keys relative to the UAV's cell,
+        cone * ncell + dj * nx + di, and its largest offset in cells."""
+        key = ("keys", nx, ncell) + self._bin_key(heading, altitude)
+        if key not in self._cache:
+            di, dj, cone = self.get(heading, altitude)
+            extent = int(max(np.abs(di).max(), np.abs(dj).max())) if len(di) else 0
+            self._cache[key] = (cone * ncell + dj * nx + di, extent)
+        return self._cache[key]
+
+    def _bin_key(self, heading, altitude):
+        return (int(round(heading / (2 * math.pi) * self.bins)) % self.bins, round(float(altitude), 6))
+
 
 class SmMpcPlanner:
     """Chooses u_{i,k:k+h-1} maximising max_l J_l, eq. (27)."""
@@ -132,7 +153,8 @@ class SmMpcPlanner:
     def __init__(self, cones, seeker, dynamics, unexplored, params=MpcParams()):
         self.params = params.validate()
         self.cones, self.seeker, self.dynamics = cones, seeker, dynamics
-        self.raster = UnexploredRaster(unexplored, params.cell)
+        # margin: the footprint's reach at the paper's altitude; other altitudes clip (slower, same result)
+        self.raster = UnexploredRaster(unexplored, params.cell, margin=reach(seeker, 100.0) + 10.0)
         self.templates = FootprintTemplates(seeker, cones, params.cell, params.heading_bins)
         self.orient = np.array([c.orientation for c in cones])
         self.levels = [tuple(float(v) * dynamics.input_bound for v in lv) for lv in params.input_levels]
@@ -140,9 +162,12 @@ class SmMpcPlanner:
     def seen_cells(self, state):
         """Keys cone * ncells + cell of the raster cells in F_{i,l}(state), all l."""
         r = self.raster
-        di, dj, cone = self.templates.get(state.heading, state.z)
         i = int(math.floor((state.x - r.x0) / r.cell))
         j = int(math.floor((state.y - r.y0) / r.cell))
+        keys, ext = self.templates.keys(state.heading, state.z, r.nx, r.nx * r.ny)
+        if ext <= i < r.nx - ext and ext <= j < r.ny - ext:      # the usual case: no clipping
+            return keys + (j * r.nx + i)
+        di, dj, cone = self.templates.get(state.heading, state.z)
         ii, jj = i + di, j + dj
         ok = (ii >= 0) & (ii < r.nx) & (jj >= 0) & (jj < r.ny)
         return cone[ok] * (r.nx * r.ny) + jj[ok] * r.nx + ii[ok]

@@ -6,12 +6,16 @@ never return a partial object.
 import array
 import math
 
+import numpy as np
+import shapely
+
 from uav_search_msgs.msg import (ControlCommand, Detection, Observation, PlannedInputs, PolygonSet,
                                  SharedEstimate, TargetEstimate, UavState as UavStateMsg)
 
 from .dynamics import UavState
 from .estimator import Estimate
-from .polygons import PolygonSetError, from_wkb, same_summary, summary, to_wkb
+from .polygons import (EMPTY, MAX_WKB_BYTES, PolygonSetError, check_members, encode_members, from_wkb, members,
+                       same_summary, summary, summary_of, to_wkb)
 from .tiles import TiledSets
 
 MAX_TARGETS = 256
@@ -33,8 +37,49 @@ def polygon_set_msg(geom):
     return PolygonSet(wkb=array.array("B", to_wkb(geom)), area=area, vertex_count=n, bounds=list(bounds))
 
 
+def tiled_set_msg(pieces):
+    """PolygonSet of one tiled set (a row of TiledSets.pieces): a GeometryCollection of its pieces."""
+    pieces = pieces[~shapely.is_empty(pieces)]
+    area, n, bounds = summary_of(pieces)
+    return PolygonSet(wkb=array.array("B", encode_members(pieces)), area=area, vertex_count=n, bounds=list(bounds))
+
+
+class SetDecoder:
+    """Decodes PolygonSets. A tiled set's members are validated once: a member
+    whose canonical WKB was validated before is reused (same bytes, same polygon)."""
+
+    def __init__(self, region, capacity=50000):
+        self.region, self.capacity, self._valid = region, capacity, set()
+
+    def members(self, msg):
+        """The set as an object array of validated members; raises MessageError."""
+        data = bytes(msg.wkb)
+        try:
+            if len(data) > MAX_WKB_BYTES:
+                raise PolygonSetError(f"payload of {len(data)} bytes exceeds {MAX_WKB_BYTES}")
+            try:
+                geom = shapely.from_wkb(data) if data else EMPTY
+            except Exception as exc:  # GEOSException or ValueError
+                raise PolygonSetError(f"undecodable WKB: {exc}") from None
+            parts = members(geom)
+            keys = shapely.to_wkb(parts, output_dimension=2, byte_order=1, flavor="iso") if len(parts) else parts
+            new = np.array([k not in self._valid for k in keys], dtype=bool)
+            check_members(parts[new], self.region)
+        except PolygonSetError as exc:
+            raise MessageError(f"polygon set rejected: {exc}") from None
+        if len(self._valid) > self.capacity:
+            self._valid.clear()
+        self._valid.update(keys[new])
+        area, n, bounds = summary_of(parts)
+        scale = max(1.0, abs(area))
+        if not (math.isclose(area, msg.area, rel_tol=1e-9, abs_tol=1e-6 * scale) and n == msg.vertex_count
+                and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(bounds, msg.bounds))):
+            raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
+        return parts[~shapely.is_empty(parts)]
+
+
 def polygon_set_from_msg(msg, region=None):
-    """Decode and check a PolygonSet; the summary fields must match the payload."""
+    """Decode and check one PolygonSet; the summary fields must match the payload."""
     try:
         geom = from_wkb(bytes(msg.wkb), bounds=region)
     except PolygonSetError as exc:
@@ -115,15 +160,14 @@ def estimate_msg(sender_id, step, estimate, stamp=None):
     m = SharedEstimate(sender_id=int(sender_id), step=int(step))
     for j, geom in sorted(estimate.targets.items()):
         m.targets.append(TargetEstimate(target_id=int(j), set=polygon_set_msg(geom)))
-    u = estimate.unexplored
-    m.unexplored_sets = [polygon_set_msg(u.set_of(l)) for l in range(len(u))]
+    m.unexplored_sets = [tiled_set_msg(row) for row in estimate.unexplored.pieces]
     m.header.frame_id = "map"
     if stamp is not None:
         m.header.stamp = stamp
     return m
 
 
-def estimate_from_msg(m, tiling, cone_count, region, max_vertices=250, tolerance=0.25):
+def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25):
     """Decode a whole SharedEstimate or raise: never a partial estimate."""
     if len(m.targets) > MAX_TARGETS:
         raise MessageError(f"estimate rejected: {len(m.targets)} targets exceed {MAX_TARGETS}")
@@ -133,11 +177,10 @@ def estimate_from_msg(m, tiling, cone_count, region, max_vertices=250, tolerance
     for t in m.targets:
         if int(t.target_id) in targets:
             raise MessageError(f"estimate rejected: target {t.target_id} listed twice")
-        geom = polygon_set_from_msg(t.set, region)
+        geom = polygon_set_from_msg(t.set, decoder.region)
         if geom.is_empty:
             raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
         targets[int(t.target_id)] = geom
-    sets = [polygon_set_from_msg(p, region) for p in m.unexplored_sets]
-    unexplored = TiledSets.from_sets(tiling, sets, max_vertices=max_vertices, tolerance=tolerance)
+    sets = [decoder.members(p) for p in m.unexplored_sets]
+    unexplored = TiledSets.from_members(tiling, sets, max_vertices=max_vertices, tolerance=tolerance)
     return Estimate(targets=targets, unexplored=unexplored)
-

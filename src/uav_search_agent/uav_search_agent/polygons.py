@@ -14,6 +14,7 @@ from shapely.geometry import GeometryCollection, MultiPolygon, Polygon, box
 EMPTY = Polygon()
 MAX_WKB_BYTES = 1 << 20
 MAX_VERTICES = 20000
+_POLYGONAL = (3, 6)       # shapely type ids: Polygon, MultiPolygon
 
 
 class PolygonSetError(ValueError):
@@ -41,25 +42,18 @@ def polygonal(geom):
     return flat[0] if len(flat) == 1 else MultiPolygon(flat)
 
 
-def polygons_of(geom):
-    """The Polygons of a Polygon, MultiPolygon or GeometryCollection of them."""
+def members(geom):
+    """The top-level members of a set: a GeometryCollection's geometries, or the set itself."""
     if geom.is_empty:
-        return []
-    if isinstance(geom, Polygon):
-        return [geom]
-    out = []
-    for g in geom.geoms:
-        out.extend(polygons_of(g))
-    return out
+        return np.empty(0, dtype=object)
+    if isinstance(geom, GeometryCollection):
+        return shapely.get_parts(geom)
+    return np.array([geom], dtype=object)
 
 
 def vertex_count(geom):
     """Vertices of all rings, closing points excluded."""
-    polys = polygons_of(geom)
-    if not polys:
-        return 0
-    arr = np.array(polys, dtype=object)
-    return int(shapely.get_num_coordinates(arr).sum() - (1 + shapely.get_num_interior_rings(arr)).sum())
+    return summary_of(members(geom))[1]
 
 
 def outer_simplify(geom, max_vertices, tolerance):
@@ -103,36 +97,56 @@ def from_wkb(data, bounds=None):
         geom = shapely.from_wkb(data)
     except Exception as exc:  # shapely raises GEOSException or ValueError
         raise PolygonSetError(f"undecodable WKB: {exc}") from None
-    if not _is_polygonal(geom):
+    if not isinstance(geom, (Polygon, MultiPolygon, GeometryCollection)):
         raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, got {geom.geom_type}")
-    coords = shapely.get_coordinates(geom)
-    if not np.all(np.isfinite(coords)):
-        raise PolygonSetError("non-finite coordinate")
-    if vertex_count(geom) > MAX_VERTICES:
-        raise PolygonSetError(f"{vertex_count(geom)} vertices exceed {MAX_VERTICES}")
-    for poly in [geom] if not isinstance(geom, GeometryCollection) else polygons_of(geom):
-        if not poly.is_valid:
-            raise PolygonSetError(f"invalid polygon: {shapely.is_valid_reason(poly)}")
-    if bounds is not None and not geom.is_empty:
-        x0, y0, x1, y1 = geom.bounds
-        bx0, by0, bx1, by1 = bounds
-        eps = 1e-6
-        if x0 < bx0 - eps or y0 < by0 - eps or x1 > bx1 + eps or y1 > by1 + eps:
-            raise PolygonSetError(f"set bounds {geom.bounds} outside the region {tuple(bounds)}")
+    check_members(members(geom), bounds)
     return geom
 
 
-def _is_polygonal(geom):
-    if isinstance(geom, (Polygon, MultiPolygon)):
-        return True
-    return isinstance(geom, GeometryCollection) and all(isinstance(g, (Polygon, MultiPolygon)) for g in geom.geoms)
+def check_members(parts, bounds=None):
+    """Validate decoded members (an object array); raises PolygonSetError."""
+    if not len(parts):
+        return
+    if not np.all(np.isin(shapely.get_type_id(parts), _POLYGONAL)):
+        raise PolygonSetError("expected Polygon, MultiPolygon or a GeometryCollection of them")
+    coords = shapely.get_coordinates(parts)
+    if not np.all(np.isfinite(coords)):
+        raise PolygonSetError("non-finite coordinate")
+    n = int(shapely.get_num_coordinates(parts).sum())
+    if n > MAX_VERTICES:
+        raise PolygonSetError(f"{n} vertices exceed {MAX_VERTICES}")
+    valid = shapely.is_valid(parts)
+    if not np.all(valid):
+        raise PolygonSetError(f"invalid polygon: {shapely.is_valid_reason(parts[~valid][0])}")
+    if bounds is not None:
+        x0, y0 = coords.min(axis=0)
+        x1, y1 = coords.max(axis=0)
+        bx0, by0, bx1, by1 = bounds
+        eps = 1e-6
+        if x0 < bx0 - eps or y0 < by0 - eps or x1 > bx1 + eps or y1 > by1 + eps:
+            raise PolygonSetError(f"set bounds {(x0, y0, x1, y1)} outside the region {tuple(bounds)}")
 
 
 def summary(geom):
     """(area, vertex_count, bounds) as a person reads them."""
-    if geom.is_empty:
+    return summary_of(members(geom))
+
+
+def summary_of(parts):
+    """(area, vertex_count, bounds) of the union of disjoint members (an object array)."""
+    parts = parts[~shapely.is_empty(parts)] if len(parts) else parts
+    if not len(parts):
         return 0.0, 0, (0.0, 0.0, 0.0, 0.0)
-    return float(geom.area), vertex_count(geom), tuple(float(b) for b in geom.bounds)
+    polys = shapely.get_parts(parts)
+    n = int(shapely.get_num_coordinates(polys).sum() - (1 + shapely.get_num_interior_rings(polys)).sum())
+    return float(shapely.area(parts).sum()), n, tuple(float(b) for b in shapely.total_bounds(parts))
+
+
+def encode_members(parts):
+    """ISO WKB of a GeometryCollection of the members ``parts``; b'' when there are none."""
+    if not len(parts):
+        return b""
+    return to_wkb(shapely.geometrycollections(list(parts)))
 
 
 def same_summary(geom, area, vertices, bounds, rel=1e-9):

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import shapely
 
-from .polygons import EMPTY, outer_simplify, polygonal, vertex_count
+from .polygons import EMPTY, members, outer_simplify, polygonal, vertex_count
 
 _POLYGON_TYPES = (3, 6)   # shapely type ids of Polygon, MultiPolygon
 
@@ -38,12 +38,11 @@ class Tiling:
     def __len__(self):
         return len(self.bounds)
 
-    def containing(self, bounds):
-        """Index of the first tile whose closed rectangle contains ``bounds``, or None."""
-        bx0, by0, bx1, by1 = bounds
-        b = self.bounds
-        hit = np.flatnonzero((b[:, 0] <= bx0) & (b[:, 2] >= bx1) & (b[:, 1] <= by0) & (b[:, 3] >= by1))
-        return int(hit[0]) if len(hit) else None
+    def homes(self, bounds):
+        """Per row of ``bounds`` (n, 4): the first tile whose closed rectangle contains it, or -1."""
+        b, q = self.bounds[None, :, :], np.asarray(bounds, dtype=float)[:, None, :]
+        inside = (b[..., 0] <= q[..., 0]) & (b[..., 2] >= q[..., 2]) & (b[..., 1] <= q[..., 1]) & (b[..., 3] >= q[..., 3])
+        return np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
 
     def overlapping(self, bounds):
         """Indices of the tiles whose closed rectangles meet ``bounds``."""
@@ -172,26 +171,30 @@ class TiledSets:
 
     @classmethod
     def from_sets(cls, tiling, sets, **kw):
-        """Tile arbitrary polygonal sets (one per l): each polygon goes to the tiles it
-        meets, clipped there; pieces landing in one tile are united."""
+        """Tile polygonal sets, one per l (see from_members)."""
+        return cls.from_members(tiling, [members(g) for g in sets], **kw)
+
+    @classmethod
+    def from_members(cls, tiling, sets, **kw):
+        """Tile sets given as arrays of members, one per l. A member lying in one
+        tile (the tiled form) is kept bit for bit; any other polygon is cut
+        along the tiles it meets. Pieces landing in one tile are united."""
         pieces = np.full((len(sets), len(tiling)), EMPTY, dtype=object)
-        for l, geom in enumerate(sets):
-            parts = [g for g in shapely.get_parts(geom) if not g.is_empty]
-            flat = []
-            for g in parts:
-                flat.extend(shapely.get_parts(g)) if g.geom_type == "MultiPolygon" else flat.append(g)
+        for l, parts in enumerate(sets):
+            if not len(parts):
+                continue
+            homes = tiling.homes(shapely.bounds(parts))
             buckets = {}
-            for g in flat:
-                home = tiling.containing(g.bounds)
-                if home is not None:                     # the tiled form: kept bit for bit
-                    buckets.setdefault(home, []).append(g)
+            for g, home in zip(parts, homes):
+                if home >= 0:
+                    buckets.setdefault(int(home), []).append(g)
                     continue
                 for t in tiling.overlapping(g.bounds):
                     piece = polygonal(g.intersection(tiling.boxes[t]))
                     if not piece.is_empty:
                         buckets.setdefault(int(t), []).append(piece)
             for t, ps in buckets.items():
-                pieces[l, t] = polygonal(ps[0] if len(ps) == 1 else shapely.union_all(ps))
+                pieces[l, t] = ps[0] if len(ps) == 1 else polygonal(shapely.union_all(ps))
         out = cls(tiling, pieces, **kw)
         out.pieces[:] = shapely.normalize(out.pieces)
         return out

@@ -28,7 +28,6 @@ def bench_one(seed, duration, planner, check):
         if k % 120 == 0:
             vertices.append((k * mission.period, max(a.estimator.unexplored.vertex_count(l)
                                                      for a in mission.agents.values() for l in range(8))))
-        metrics_time += 0.0 * t1
     wall = time.perf_counter() - t0
     est, mpc = np.array(mission.timing["estimator"]) * 1e3, np.array(mission.timing["mpc"]) * 1e3
     method = (est.sum() + mpc.sum()) / 1e3

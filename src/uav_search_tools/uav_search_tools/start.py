@@ -15,6 +15,8 @@ import time
 
 from ament_index_python.packages import get_package_share_directory
 
+from uav_search_world.scenario import Scenario
+
 from .processes import DomainLock, ProcessGroup, executable
 
 
@@ -65,10 +67,14 @@ def main(argv=None):
         if args.scenario_file:
             world_argv += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
         group.start("world", world_argv, os.path.join(out, "world.log"))
+        agent_extra = []
+        if args.scenario_file:      # the agents learn the region X_T from the scenario
+            region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
+            agent_extra = ["-p", f"estimator.region:={region}"]
         for i in fleet:
             group.start(f"uav{i}", [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", agent_yaml,
                                     "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
-                                    "-r", f"__ns:=/uav{i}"],
+                                    *agent_extra, "-r", f"__ns:=/uav{i}"],
                         os.path.join(out, f"uav{i}.log"))
         name, rc = group.first_exit()
         code = rc if name == "world" else 1

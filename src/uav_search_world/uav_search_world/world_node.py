@@ -12,6 +12,7 @@ Modes: ``lockstep`` advances step k when every UAV has sent its control for k
 ``realtime`` advances every period T of wall time; a missing control is
 replaced by the previous input and counted.
 """
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 import json
 import os
@@ -19,15 +20,16 @@ import sys
 import time
 
 import rclpy
-import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.msg_conversions import (MessageError, estimate_from_msg, observation_msg, plan_from_msg,
-                                              state_msg)
+from uav_search_agent.msg_conversions import (MessageError, SetDecoder, estimate_from_msg, observation_msg,
+                                              plan_from_msg, state_msg)
 from uav_search_agent.params_io import build, flatten
+from uav_search_agent.ros_main import run
 from uav_search_agent.seeker import ConeGeometry
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, Observation,
@@ -70,8 +72,11 @@ class WorldNode(Node):
         self.steps = int(round(p["duration"] / self.period))
         self.ids = self.world.uav_ids
         self.tiling = Tiling(self.agent_params.estimator.region, self.agent_params.estimator.tile_size)
+        self.decoder = SetDecoder(self.agent_params.estimator.region)
         self.cone_count = len(ConeGeometry().cones)
         self.records, self.rejections, self.missed_controls = [], {}, 0
+        self.step_phases = []
+        self.metrics_worker = ThreadPoolExecutor(max_workers=1)   # FIFO: records stay in step order
         self.controls, self.estimates, self.plans, self.links = {}, {}, {}, []
         self.union_caches = {i: {} for i in self.ids}
         self.started = self.finished = self.failed = False
@@ -89,9 +94,11 @@ class WorldNode(Node):
             self.pub_inbox_e[i] = self.create_publisher(SharedEstimate, f"/uav{i}/inbox/estimate", QOS)
             self.pub_inbox_p[i] = self.create_publisher(PlannedInputs, f"/uav{i}/inbox/plan", QOS)
             self.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: self.on_control(i, m), QOS)
+            # the relay takes and forwards the serialized bytes: no conversion per receiver
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                     lambda m, i=i: self.on_estimate(i, m), QOS)
-            self.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan", lambda m, i=i: self.on_plan(i, m), QOS)
+                                     lambda raw, i=i: self.on_estimate(i, raw), QOS, raw=True)
+            self.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan",
+                                     lambda raw, i=i: self.on_plan(i, raw), QOS, raw=True)
         self.pub_graph = self.create_publisher(CommunicationGraph, "/world/communication_graph", QOS)
         self.pub_truth = self.create_publisher(GroundTruth, "/world/ground_truth", QOS)
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", QOS)
@@ -147,19 +154,31 @@ class WorldNode(Node):
         if self.p["publish_truth"]:
             self.publish_truth(k, stamp)
         self.controls, self.estimates, self.plans = {}, {}, {}
+        self.t_step = time.monotonic()
+        self.phase = {}
         self.deadline = time.monotonic() + self.p["control_timeout"]
         for i in self.ids:
             obs = w.observe(i)
             self.pub_obs[i].publish(observation_msg(obs, nb[i], footprint_polygon(obs), self.wparams.noise_bound, stamp))
 
+    def mark(self, name):
+        """Wall time since the step's observations left, for the step-timing figures."""
+        self.phase.setdefault(name, time.monotonic() - self.t_step)
+
     def end_step(self):
+        """Advance, send the next observations, then measure the step just ended:
+        the metrics are off the critical path, computed while the agents work."""
         k = self.world.step_index
-        self.publish_metrics(k)
+        self.mark("all_in")
+        self.step_phases.append(self.phase)
+        estimates = self.estimates
         self.world.advance({i: u for i, u in self.controls.items()})
-        if self.world.step_index >= self.steps:
-            self.finish()
-        else:
+        last = self.world.step_index >= self.steps
+        if not last:
             self.begin_step()
+        self.metrics_worker.submit(self.publish_metrics, k, estimates)
+        if last:
+            self.finish()
 
     def sim_time(self, k):
         t = k * self.period
@@ -177,8 +196,17 @@ class WorldNode(Node):
         if not (abs(m.input) < float("inf")):
             return self.reject("control", f"UAV {i} non-finite input")
         self.controls[i] = float(m.input)
+        if len(self.controls) == len(self.ids):
+            self.mark("controls")
         if self.mode == "lockstep":
             self.tick()
+
+    def _deserialize(self, raw, cls, kind, i):
+        try:
+            return deserialize_message(raw, cls)
+        except Exception as exc:  # a payload that is not a valid CDR message of this type
+            self.reject(kind, f"UAV {i}: undeserializable message: {exc}")
+            return None
 
     def _receivers(self, i, kind, step):
         """In-range UAVs of sender i at the current step, or None (rejected) for another step."""
@@ -188,35 +216,42 @@ class WorldNode(Node):
             return None
         return [b if a == i else a for a, b, _ in self.links if i in (a, b)]
 
-    def on_estimate(self, i, m):
-        """Relay UAV i's estimate to its neighbours at this step (eq. 6), after checking it."""
+    def on_estimate(self, i, raw):
+        """Relay UAV i's estimate (serialized) to its neighbours at this step (eq. 6).
+        The relay checks who sent it and when; the receivers check the content
+        themselves, and the world decodes it for the metrics off the critical path."""
+        m = self._deserialize(raw, SharedEstimate, "estimate", i)
+        if m is None:
+            return
         if m.sender_id != i:
             return self.reject("estimate", f"on /uav{i}/outbox/estimate but sender_id is {m.sender_id}")
         receivers = self._receivers(i, "estimate", m.step)
         if receivers is None:
             return
-        try:
-            self.estimates[i] = estimate_from_msg(m, self.tiling, self.cone_count, self.agent_params.estimator.region)
-        except MessageError as exc:
-            return self.reject("estimate", f"UAV {i}: {exc}")
         for r in receivers:
-            self.pub_inbox_e[r].publish(m)
+            self.pub_inbox_e[r].publish(raw)
+        self.mark(f"estimate_{i}")
+        self.estimates[i] = m             # decoded for the metrics once the next step is under way
         if self.mode == "lockstep":
             self.tick()
 
-    def on_plan(self, i, m):
-        """Relay UAV i's plan to its neighbours at this step, after checking it."""
+    def on_plan(self, i, raw):
+        """Relay UAV i's plan (serialized) to its neighbours at this step, after checking it."""
+        m = self._deserialize(raw, PlannedInputs, "plan", i)
+        if m is None:
+            return
         if m.uav_id != i:
             return self.reject("plan", f"on /uav{i}/outbox/plan but uav_id is {m.uav_id}")
         receivers = self._receivers(i, "plan", m.step)
         if receivers is None:
             return
+        self.mark(f"plan_{i}")
         try:
             self.plans[i] = plan_from_msg(m)
         except MessageError as exc:
             return self.reject("plan", f"UAV {i}: {exc}")
         for r in receivers:
-            self.pub_inbox_p[r].publish(m)
+            self.pub_inbox_p[r].publish(raw)
         if self.mode == "lockstep":
             self.tick()
 
@@ -239,12 +274,19 @@ class WorldNode(Node):
         m.uavs = [state_msg(i, k, self.world.states[i], stamp) for i in self.ids]
         self.pub_truth.publish(m)
 
-    def publish_metrics(self, k):
-        """Fig. 5 metrics from the estimates relayed at step k (pre-fusion, as the runner)."""
-        ids = [i for i in self.ids if i in self.estimates]
+    def publish_metrics(self, k, messages):
+        """Fig. 5 metrics from the estimates relayed at step k (pre-fusion, as the runner).
+        Runs on the metrics worker thread, one step after another."""
+        decoded = {}
+        for i, m in sorted(messages.items()):
+            try:
+                decoded[i] = estimate_from_msg(m, self.tiling, self.cone_count, self.decoder)
+            except MessageError as exc:
+                self.reject("estimate", f"UAV {i}: {exc}")
+        ids = sorted(decoded)
         if not ids:
             return
-        rec = step_metrics(k, self.period, [self.estimates[i] for i in ids], ids, self.scenario.targets,
+        rec = step_metrics(k, self.period, [decoded[i] for i in ids], ids, self.scenario.targets,
                            True, [self.union_caches[i] for i in ids])
         self.records.append(rec)
         m = MissionMetrics(step=k, time=rec["time"], unexplored_area=rec["unexplored_area"],
@@ -257,11 +299,19 @@ class WorldNode(Node):
         m.header.stamp, m.header.frame_id = self.sim_time(k), "map"
         self.pub_metrics.publish(m)
 
+    def phase_medians(self):
+        """Median over steps of when each event happened after the observations left, ms."""
+        names = sorted({n for p in self.step_phases for n in p})
+        return {n: round(1e3 * sorted(p[n] for p in self.step_phases if n in p)[
+            len([p for p in self.step_phases if n in p]) // 2], 2) for n in names}
+
     def finish(self, failed=False):
+        self.metrics_worker.shutdown(wait=True)       # every step's metrics are in
         self.finished, self.failed = True, failed
         wall = time.monotonic() - (self.t_first_step or self.t_start)
         summary = summarize(self.records, self.scenario, wall, self.period)
         summary.update({"mode": self.mode, "missed_controls": self.missed_controls,
+                        "step_timing_ms_median": self.phase_medians(),
                         "rejections": dict(self.rejections), "failed": failed})
         out = self.p["output_dir"]
         if out:
@@ -276,25 +326,15 @@ class WorldNode(Node):
         self.get_logger().info(f"mission finished: {json.dumps(summary)}")
 
 
+def spin_until_finished(node):
+    """Spin until the mission ends; exit code 1 if it failed."""
+    while rclpy.ok() and not node.finished:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return 1 if node.failed else 0
+
+
 def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = WorldNode()
-    except ValueError as exc:
-        print(f"uav_search_world: bad parameter: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    code = 0
-    try:
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        code = 1 if node.failed else 0
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        code = 130
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run(WorldNode, "uav_search_world", spin=spin_until_finished, args=args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,124 @@
+"""uav_search_msgs: every type crosses between two rclpy nodes intact; the
+interfaces are found the way `ros2 topic echo` finds them; polygon sets
+survive the encoding and malformed ones are rejected."""
+import array
+import importlib
+import os
+
+import pytest
+import shapely
+from shapely.geometry import box
+
+from helpers import spin_until
+
+MSG_TYPES = ["PolygonSet", "UavState", "ControlCommand", "PlannedInputs", "Detection", "Observation",
+             "TargetEstimate", "SharedEstimate", "CommunicationGraph", "Obstacle", "TargetTruth", "GroundTruth",
+             "MissionMetrics"]
+
+
+def sample(name):
+    """A message of each type with non-default content."""
+    from uav_search_agent.dynamics import UavState
+    from uav_search_agent import msg_conversions as mc
+    import uav_search_msgs.msg as m
+    s = UavState(10.5, -3.25, 100.0, heading=0.7, yaw_rate=0.1, yaw_rate_derivative=-0.05)
+    poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
+    if name == "PolygonSet":
+        return mc.polygon_set_msg(poly)
+    if name == "UavState":
+        return mc.state_msg(3, 42, s)
+    if name == "ControlCommand":
+        return mc.control_msg(3, 42, -0.125)
+    if name == "PlannedInputs":
+        return mc.plan_msg(3, 42, s, [0.15, -0.075])
+    if name == "Detection":
+        return m.Detection(target_id=7, measurement=[1.5, 2.5], box=[-3.5, -2.5, 6.5, 7.5])
+    if name == "Observation":
+        from uav_search_world.world import Observation
+        import numpy as np
+        o = Observation(3, 42, s, np.zeros((4, 2)), {7: (1.5, 2.5)})
+        return mc.observation_msg(o, [1, 4], box(0, 0, 5, 5), (5.0, 5.0))
+    if name == "TargetEstimate":
+        return m.TargetEstimate(target_id=9, set=mc.polygon_set_msg(poly))
+    if name == "SharedEstimate":
+        from uav_search_agent.estimator import Estimate
+        from uav_search_agent.tiles import TiledSets, Tiling
+        t = TiledSets.full(Tiling((0, 0, 300, 300), 50.0), 8)
+        t.subtract([box(40, 40, 120, 90)] * 8)
+        return mc.estimate_msg(3, 42, Estimate({9: box(1, 1, 4, 4)}, t))
+    if name == "CommunicationGraph":
+        return m.CommunicationGraph(step=42, uav_ids=[1, 2, 3], edge_a=[1], edge_b=[3], distance=[150.0])
+    if name == "Obstacle":
+        return m.Obstacle(footprint=[1.0, 2.0, 41.0, 52.0], height=85.0)
+    if name == "TargetTruth":
+        t = m.TargetTruth(target_id=4, detectable_cones=[True, False] * 4)
+        t.position.x = 12.0
+        return t
+    if name == "GroundTruth":
+        return m.GroundTruth(step=42, obstacles=[sample("Obstacle")], targets=[sample("TargetTruth")],
+                             uavs=[sample("UavState")])
+    if name == "MissionMetrics":
+        return m.MissionMetrics(step=42, time=21.0, unexplored_area=8.5e4, unexplored_area_per_cone=[1.0] * 8,
+                                targets_detected=3, invariant_violations=0)
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("name", MSG_TYPES)
+def test_every_message_type_crosses_between_two_nodes(ros_context, name):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    cls = getattr(importlib.import_module("uav_search_msgs.msg"), name)
+    a = rclpy.create_node("sender", context=ros_context)
+    b = rclpy.create_node("receiver", context=ros_context)
+    got = []
+    b.create_subscription(cls, "roundtrip", got.append, 10)
+    pub = a.create_publisher(cls, "roundtrip", 10)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(a)
+    ex.add_node(b)
+    spin_until(ex, lambda: pub.get_subscription_count() > 0)
+    sent = sample(name)
+    pub.publish(sent)
+    spin_until(ex, lambda: bool(got))
+    assert got[0] == sent
+    ex.shutdown()
+    a.destroy_node()
+    b.destroy_node()
+
+
+def test_polygon_set_round_trip_through_the_encoding():
+    from uav_search_agent import msg_conversions as mc
+    poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
+    back = mc.polygon_set_from_msg(sample("PolygonSet"), (0, 0, 300, 300))
+    assert back.equals_exact(poly, 0.0)
+    msg = sample("PolygonSet")
+    assert msg.area == pytest.approx(250.0) and msg.vertex_count == 8 and list(msg.bounds) == [0, 0, 30, 35]
+
+
+@pytest.mark.parametrize("corrupt, reason", [
+    (lambda m: setattr(m, "wkb", array.array("B", b"\x01\x03\x00\x00")), "undecodable"),
+    (lambda m: setattr(m, "area", m.area + 1.0), "disagree"),
+    (lambda m: setattr(m, "vertex_count", 3), "disagree"),
+    (lambda m: setattr(m, "wkb", array.array("B", shapely.to_wkb(shapely.Point(0, 0)))), "expected Polygon"),
+])
+def test_malformed_polygon_payload_is_rejected(corrupt, reason):
+    from uav_search_agent import msg_conversions as mc
+    msg = sample("PolygonSet")
+    corrupt(msg)
+    with pytest.raises(mc.MessageError, match=reason):
+        mc.polygon_set_from_msg(msg, (0, 0, 300, 300))
+
+
+def test_interfaces_are_in_the_ament_index_and_import_by_name():
+    from ament_index_python import get_resource, get_resources
+    assert "uav_search_msgs" in get_resources("packages")
+    content, _ = get_resource("rosidl_interfaces", "uav_search_msgs")
+    listed = {line.split(";")[0] for line in content.splitlines()}
+    for name in MSG_TYPES:
+        assert f"msg/{name}.msg" in listed or f"msg/{name}.idl" in listed
+        # what `ros2 topic echo` does with "uav_search_msgs/msg/<Name>"
+        pkg, kind, typ = f"uav_search_msgs/msg/{name}".split("/")
+        cls = getattr(importlib.import_module(f"{pkg}.{kind}"), typ)
+        assert cls.__name__ == name and hasattr(cls, "_TYPE_SUPPORT") or hasattr(cls, "__class__")
+    for pkg in ("uav_search_agent", "uav_search_world", "uav_search_tools"):
+        assert pkg in get_resources("packages")

@@ -1,0 +1,159 @@
+"""The distributed system in-process: a world node and agent nodes in one
+executor (real DDS between them, no sleeps): range gating, fusion, planning
+order, the invariant at every step, and rejection of bad input."""
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from helpers import spin_until
+
+
+def make_scenario(tmp_path, uavs, targets=None):
+    """A saved scenario with the given UAV states [(id, x, y, heading)]."""
+    from uav_search_agent.dynamics import UavState
+    from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
+    base = generate(5, ScenarioParams(uav_count=len(uavs)))
+    base.uavs = [(i, UavState(x, y, 100.0, heading=h)) for i, x, y, h in uavs]
+    if targets is not None:
+        base.targets = targets
+    path = tmp_path / "scenario.yaml"
+    base.save(path)
+    return str(path), base
+
+
+class Graph:
+    """World + agents as nodes of one executor, with monitors on their topics."""
+
+    def __init__(self, ctx, scenario_file, ids, duration, **world_overrides):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        from uav_search_agent.agent_node import AgentNode
+        from uav_search_world.world_node import WorldNode
+        from uav_search_msgs.msg import CommunicationGraph, MissionMetrics, PlannedInputs, SharedEstimate
+        params = [Parameter("scenario_file", value=scenario_file), Parameter("duration", value=float(duration))]
+        params += [Parameter(k, value=v) for k, v in world_overrides.items()]
+        self.world = WorldNode(context=ctx, parameter_overrides=params)
+        self.agents = {i: AgentNode(context=ctx, namespace=f"/uav{i}",
+                                    parameter_overrides=[Parameter("uav_id", value=i),
+                                                         Parameter("fleet", value=list(ids))]) for i in ids}
+        self.probe = rclpy.create_node("probe", context=ctx)
+        self.inbox = {i: [] for i in ids}
+        self.plans_seen = []
+        self.metrics, self.graphs = [], []
+        for i in ids:
+            self.probe.create_subscription(SharedEstimate, f"/uav{i}/inbox/estimate",
+                                           lambda m, i=i: self.inbox[i].append((m.step, m.sender_id)), 100)
+            self.probe.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan",
+                                           lambda m: self.plans_seen.append((m.step, m.uav_id)), 100)
+        self.probe.create_subscription(MissionMetrics, "/world/metrics", self.metrics.append, 100)
+        self.probe.create_subscription(CommunicationGraph, "/world/communication_graph", self.graphs.append, 100)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        for n in [self.world, *self.agents.values(), self.probe]:
+            self.ex.add_node(n)
+
+    def run_to_end(self, timeout=120):
+        spin_until(self.ex, lambda: self.world.finished, timeout)
+        # let the monitors drain what was published last
+        spin_until(self.ex, lambda: len(self.metrics) >= len(self.world.records), 10)
+
+    def close(self):
+        self.ex.shutdown()
+        for n in [self.world, *self.agents.values(), self.probe]:
+            n.destroy_node()
+
+
+def test_range_gating_fusion_order_and_invariant(ros_context, tmp_path):
+    # UAV 3 starts 260 m from the others, flying away... then toward them:
+    # it hears nothing while out of range, and everything once in range.
+    uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 90.0, 150.0, math.pi / 2), (3, 330.0, 150.0, math.pi)]
+    path, scen = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1, 2, 3], duration=8.0)
+    try:
+        g.run_to_end()
+        rec = g.world.records
+        assert len(rec) == 16
+        assert all(r["invariant_violations"] == 0 for r in rec)
+        edges = {m.step: set(zip(m.edge_a, m.edge_b)) for m in g.graphs}
+        for i in (1, 2, 3):
+            for step, sender in g.inbox[i]:
+                a, b = sorted((i, sender))
+                assert (a, b) in edges[step], f"UAV {i} got step-{step} estimate from out-of-range UAV {sender}"
+        out_of_range = [k for k, e in edges.items() if not any(3 in p for p in e)]
+        in_range = [k for k, e in edges.items() if any(3 in p for p in e)]
+        assert out_of_range and in_range, "the scenario must take UAV 3 from out of range to in range"
+        assert not any(s in out_of_range for s, _ in g.inbox[3])
+        assert any(s in in_range for s, _ in g.inbox[3])
+        # sequential planning: at every step, plans leave in order of UAV id among neighbours
+        by_step = {}
+        for step, uav in g.plans_seen:
+            by_step.setdefault(step, []).append(uav)
+        for step, order in by_step.items():
+            connected = [u for u in order if any(u in p for p in edges[step])]
+            assert connected == sorted(connected)
+        # fusion: UAV 1 and 2 share everything they saw: their unexplored sets agree at the end
+        a1, a2 = g.agents[1].agent.estimator, g.agents[2].agent.estimator
+        d = np.abs(a1.unexplored.areas() - a2.unexplored.areas()).max()
+        assert a1.unexplored.areas().sum() < 8 * 90000
+        assert d < 0.05 * 90000
+        assert all(n.rejections == {} for n in g.agents.values()) and g.world.rejections == {}
+    finally:
+        g.close()
+
+
+def bad_estimates(good):
+    """Malformed or spoofed copies of a good SharedEstimate, with the reason each must give."""
+    import array
+    import copy
+    out = []
+
+    def variant(reason, change):
+        m = copy.deepcopy(good)
+        change(m)
+        out.append((reason, m))
+
+    variant("own id", lambda m: setattr(m, "sender_id", 1))
+    variant("not a neighbour", lambda m: setattr(m, "sender_id", 7))
+    variant("step", lambda m: setattr(m, "step", m.step + 5))
+    variant("undecodable", lambda m: setattr(m.unexplored_sets[0], "wkb", array.array("B", b"\x01\x03garbage")))
+    variant("disagree", lambda m: setattr(m.unexplored_sets[1], "area", float("nan")))
+    variant("unexplored sets", lambda m: setattr(m, "unexplored_sets", m.unexplored_sets[:3]))
+    variant("outside the region", lambda m: setattr(m.unexplored_sets[2], "wkb",
+                                                     array.array("B", __import__("shapely").to_wkb(box(-500, 0, 10, 10)))))
+    variant("exceeds", lambda m: setattr(m.unexplored_sets[2], "wkb", array.array("B", b"\x01" * (2 << 20))))
+    return out
+
+
+def test_bad_input_is_rejected_and_changes_nothing(ros_context, tmp_path):
+    import copy
+    import shapely
+    from uav_search_agent import msg_conversions as mc
+    from uav_search_msgs.msg import PlannedInputs
+    uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
+    path, _ = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1, 2], duration=6.0)
+    agent = g.agents[1]
+    try:
+        spin_until(g.ex, lambda: agent.step is not None and agent.planned and agent.step >= 2)
+        good = mc.estimate_msg(2, agent.step, g.agents[2].agent.estimate())
+        before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
+        cases = bad_estimates(good)
+        for reason, m in cases:
+            agent.on_estimate(m)
+        plan = mc.plan_msg(2, agent.step, g.agents[2].agent.state, [float("nan"), 0.0])
+        agent.on_plan(plan)
+        huge = mc.plan_msg(2, agent.step, g.agents[2].agent.state, [0.0] * 100)
+        agent.on_plan(huge)
+        assert agent.rejections["estimate"] == len(cases)
+        assert agent.rejections["plan"] == 2
+        after = agent.agent.estimator
+        assert np.all(shapely.equals_exact(after.unexplored.pieces, before[0], 0.0))
+        assert after.targets.keys() == before[1].keys()
+        # the mission goes on to the end, with the invariant intact
+        g.run_to_end()
+        assert len(g.world.records) == 12
+        assert all(r["invariant_violations"] == 0 for r in g.world.records)
+    finally:
+        g.close()
