@@ -10,8 +10,8 @@ import pytest
 from helpers import spin_until
 
 NODES = [("uav_search_agent", "agent", "agent"), ("uav_search_world", "world", "world")]
-CLIS = [("uav_search_tools", "start"), ("uav_search_tools", "mission"), ("uav_search_tools", "benchmark"),
-        ("uav_search_tools", "verify")]
+CLIS = [("uav_search_tools", "start"), ("uav_search_tools", "inprocess"), ("uav_search_tools", "benchmark"),
+        ("uav_search_tools", "verify"), ("uav_search_tools", "compare")]
 
 
 def resolve(package, executable):

@@ -22,8 +22,9 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "start = uav_search_tools.start:main",
-        "mission = uav_search_tools.mission_cli:main",
+        "inprocess = uav_search_tools.inprocess:main",
         "benchmark = uav_search_tools.benchmark:main",
         "verify = uav_search_tools.verify:main",
+        "compare = uav_search_tools.compare:main",
     ]},
 )

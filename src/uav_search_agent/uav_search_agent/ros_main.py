@@ -26,7 +26,12 @@ def run(factory, package, spin=None, args=None):
             if not rclpy.ok():      # shut down by a signal while starting up
                 return 0
             raise
-        return (spin or _spin_forever)(node)
+        try:
+            return (spin or _spin_forever)(node)
+        except Exception:
+            if not rclpy.ok():      # a callback ran into the shutdown a signal started
+                return 0
+            raise
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:

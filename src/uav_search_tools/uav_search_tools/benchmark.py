@@ -39,13 +39,41 @@ def bench_one(seed, duration, planner, check):
             "max_vertices_per_cone_over_time": vertices}
 
 
+def bench_launcher(seed, duration, mode, out):
+    """The mission as separate processes on DDS, through the ``start`` executable."""
+    from .processes import executable
+    import subprocess
+    t0 = time.perf_counter()
+    r = subprocess.run([executable("uav_search_tools", "start"), "--seed", str(seed), "--duration", str(duration),
+                        "--mode", mode, "--out", out], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise RuntimeError(f"start failed ({r.returncode}): {r.stderr[-2000:]}")
+    with open(f"{out}/summary.json") as f:
+        s = json.load(f)
+    steps = max(1, s["steps"])
+    return {"seed": seed, "mode": mode, "simulated_s": duration, "launcher_wall_s": round(wall, 2),
+            "mission_wall_s": round(s["compute_time"], 2), "real_time_factor": round(s["real_time_factor"], 2),
+            "controls_missed_per_1000_steps": round(1000 * s["missed_controls"] / (steps * 4), 2),
+            "step_timing_ms_median": s["step_timing_ms_median"], "estimate_bytes": s["estimate_bytes"],
+            "invariant_violations": s["invariant_violations"], "rejections": s["rejections"]}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="benchmark", description=__doc__)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
     ap.add_argument("--no-invariant", action="store_true", help="skip the per-step ground-truth check")
+    ap.add_argument("--launcher", choices=("lockstep", "realtime"), default=None,
+                    help="benchmark the multi-process system (start) in this mode instead")
+    ap.add_argument("--out", default="results/benchmark")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.launcher:
+        for seed in args.seeds:
+            print(json.dumps(bench_launcher(seed, args.duration, args.launcher, f"{args.out}/{args.launcher}-seed{seed}")),
+                  flush=True)
+        return 0
     rows = []
     for seed in args.seeds:
         row = bench_one(seed, args.duration, args.planner, not args.no_invariant)

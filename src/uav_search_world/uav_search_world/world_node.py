@@ -7,16 +7,20 @@ Topics (absolute):
   sub /uav<i>/outbox/plan       uav_search_msgs/PlannedInputs   /uav<j>/inbox/... (eq. 6)
   pub /world/communication_graph, /world/ground_truth, /world/metrics, /clock
 
-Modes: ``lockstep`` advances step k when every UAV has sent its control for k
-(or after ``control_timeout`` s, warning with the late UAV's id): deterministic.
-``realtime`` advances every period T of wall time; a missing control is
-replaced by the previous input and counted.
+Modes: ``lockstep`` advances step k when every UAV has sent its estimate, plan
+and control for k (or after ``control_timeout`` s, warning with the late UAVs'
+ids): deterministic. ``realtime`` advances every period T of wall time; a
+missing control is replaced by the previous input and counted.
+
+The metrics of step k (decoding every estimate, the invariant on ground truth)
+are computed on a worker thread while step k + 1 runs.
 """
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 import json
 import os
 import sys
+import threading
 import time
 
 import rclpy
@@ -76,7 +80,9 @@ class WorldNode(Node):
         self.cone_count = len(ConeGeometry().cones)
         self.records, self.rejections, self.missed_controls = [], {}, 0
         self.step_phases = []
+        self.estimate_bytes = []
         self.metrics_worker = ThreadPoolExecutor(max_workers=1)   # FIFO: records stay in step order
+        self.lock = threading.Lock()
         self.controls, self.estimates, self.plans, self.links = {}, {}, {}, []
         self.union_caches = {i: {} for i in self.ids}
         self.started = self.finished = self.failed = False
@@ -105,7 +111,8 @@ class WorldNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", QOS)
 
     def reject(self, kind, reason):
-        self.rejections[kind] = self.rejections.get(kind, 0) + 1
+        with self.lock:                  # also called from the metrics thread
+            self.rejections[kind] = self.rejections.get(kind, 0) + 1
         self.get_logger().warning(f"rejected {kind}: {reason}")
 
     # --- start-up: every agent on the graph ----------------------------------------
@@ -223,6 +230,7 @@ class WorldNode(Node):
         m = self._deserialize(raw, SharedEstimate, "estimate", i)
         if m is None:
             return
+        self.estimate_bytes.append(len(raw))
         if m.sender_id != i:
             return self.reject("estimate", f"on /uav{i}/outbox/estimate but sender_id is {m.sender_id}")
         receivers = self._receivers(i, "estimate", m.step)
@@ -299,6 +307,15 @@ class WorldNode(Node):
         m.header.stamp, m.header.frame_id = self.sim_time(k), "map"
         self.pub_metrics.publish(m)
 
+    def bytes_figures(self):
+        """Sizes of the serialized estimates the relay received."""
+        if not self.estimate_bytes:
+            return {}
+        b = sorted(self.estimate_bytes)
+        sim = max(1e-9, len(self.records) * self.period)
+        return {"median": b[len(b) // 2], "max": b[-1],
+                "per_uav_per_second": round(sum(b) / len(self.ids) / sim, 1)}
+
     def phase_medians(self):
         """Median over steps of when each event happened after the observations left, ms."""
         names = sorted({n for p in self.step_phases for n in p})
@@ -312,6 +329,7 @@ class WorldNode(Node):
         summary = summarize(self.records, self.scenario, wall, self.period)
         summary.update({"mode": self.mode, "missed_controls": self.missed_controls,
                         "step_timing_ms_median": self.phase_medians(),
+                        "estimate_bytes": self.bytes_figures(),
                         "rejections": dict(self.rejections), "failed": failed})
         out = self.p["output_dir"]
         if out:

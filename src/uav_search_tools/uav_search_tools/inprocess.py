@@ -1,4 +1,4 @@
-"""``mission``: one mission in-process (no ROS graph), same model and results as ``start``."""
+"""``inprocess``: one mission in one process (no ROS graph), same model and results as ``start``."""
 import argparse
 import json
 import os
@@ -10,7 +10,7 @@ from .runner import MissionParams, run
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="mission", description=__doc__)
+    ap = argparse.ArgumentParser(prog="inprocess", description=__doc__)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--uavs", type=int, default=4)
     ap.add_argument("--duration", type=float, default=600.0)

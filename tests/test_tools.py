@@ -1,0 +1,39 @@
+"""The tools: an in-process recording checked by the independent verifier, which
+also catches a broken guarantee; the comparison table."""
+import json
+import subprocess
+
+import shapely
+
+from test_ros_run import resolve
+
+
+def test_recorded_sets_pass_the_independent_check_and_tampering_fails(tmp_path):
+    out = tmp_path / "rec"
+    r = subprocess.run([resolve("uav_search_tools", "inprocess"), "--seed", "4", "--duration", "20", "--record-sets",
+                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    ok = subprocess.run([resolve("uav_search_tools", "verify"), str(out)], capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0 and "0 violations" in ok.stdout, ok.stdout
+    lines = (out / "sets.jsonl").read_text().splitlines()
+    assert len(lines) == 40
+    # move one listed target's set away from the target: the verifier must say so
+    last = json.loads(lines[-1])
+    uav, sets = next((u, s) for u, s in last["uavs"].items() if s["targets"])
+    j = next(iter(sets["targets"]))
+    sets["targets"][j] = shapely.to_wkb(shapely.box(0, 0, 1, 1)).hex()
+    lines[-1] = json.dumps(last)
+    (out / "sets.jsonl").write_text("\n".join(lines) + "\n")
+    bad = subprocess.run([resolve("uav_search_tools", "verify"), str(out)], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 1 and f"target {j}: listed target outside its set" in bad.stdout
+
+
+def test_compare_runs_both_planners_on_the_same_seeds(tmp_path):
+    r = subprocess.run([resolve("uav_search_tools", "compare"), "--seeds", "1", "2", "--duration", "10",
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = json.loads((tmp_path / "checkpoints.json").read_text())
+    assert sorted((x["planner"], x["seed"]) for x in rows) == [("lawnmower", 1), ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
+    assert "mpc" in r.stdout and "lawnmower" in r.stdout
+    for x in rows:
+        assert x["summary"]["invariant_violations"] == 0 and x["unexplored_area"]["0"] == 90000.0
