@@ -65,7 +65,7 @@ def main(argv=None):
     with open(os.path.join(args.out, "table.txt"), "w") as f:
         f.write(text + "\n")
     with open(os.path.join(args.out, "checkpoints.json"), "w") as f:
-        json.dump([{"planner": p, "seed": s, "unexplored_area": {str(k): v for k, v in at.items()},
+        json.dump([{"planner": p, "seed": s, "unexplored_area": {f"{k:g}": v for k, v in at.items()},
                     "summary": summ} for p, s, at, summ in results], f, indent=1)
     print(text)
     return 0

@@ -86,10 +86,10 @@ class Mission:
                             self.params.check_invariant, [self.union_caches.setdefault(i, {}) for i in ids])
 
     def sets_record(self, k):
-        """Every UAV's sets at step k, as WKB hex (for an independent checker)."""
+        """Every UAV's sets after step k (after fusion), as WKB hex, for an independent checker."""
         return {"step": k, "uavs": {str(i): {
             "targets": {str(j): to_wkb(x).hex() for j, x in sorted(a.estimator.targets.items())},
-            "unexplored": [to_wkb(x).hex() for x in a.estimator.unexplored]}
+            "unexplored": [to_wkb(a.estimator.unexplored.set_of(l)).hex() for l in range(a.cone_count)]}
             for i, a in sorted(self.agents.items())}}
 
 
