@@ -40,14 +40,48 @@ def test_interrupt_stops_every_process(tmp_path):
     out = tmp_path / "int"
     p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    _wait_for_world(out, p)
+    os.killpg(p.pid, signal.SIGINT)
+    assert p.wait(timeout=60) == 130
+    _assert_nothing_left()
+
+
+def _wait_for_world(out, p):
     log = out / "world.log"
     deadline = time.monotonic() + 120
-    while not (log.exists() and "world: seed" in log.read_text()):     # the world is up
+    while not (log.exists() and "world: seed" in log.read_text()):
         assert time.monotonic() < deadline and p.poll() is None
         time.sleep(0.2)
-    os.killpg(p.pid, signal.SIGINT)
-    code = p.wait(timeout=60)
-    assert code == 130
+
+
+def _assert_nothing_left():
     for exe in ("lib/uav_search_world/world", "lib/uav_search_agent/agent"):
-        leftover = subprocess.run(["pgrep", "-f", exe], capture_output=True, text=True).stdout
-        assert leftover.strip() == "", f"{exe} left running: {leftover}"
+        left = subprocess.run(["pgrep", "-f", exe], capture_output=True, text=True).stdout
+        assert left.strip() == "", f"{exe} left running: {left}"
+
+
+def test_a_crashed_node_stops_the_mission(tmp_path):
+    out = tmp_path / "crash"
+    p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    _wait_for_world(out, p)
+    victim = subprocess.run(["pgrep", "-f", "uav_id:=3"], capture_output=True, text=True).stdout.split()
+    assert victim
+    os.kill(int(victim[0]), signal.SIGKILL)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 1 and "uav3 exited" in err
+    _assert_nothing_left()
+
+
+def test_a_killed_launcher_takes_its_nodes_along(tmp_path):
+    out = tmp_path / "orphans"
+    p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    _wait_for_world(out, p)
+    p.kill()                                   # SIGKILL: the launcher cannot clean up itself
+    p.wait()
+    deadline = time.monotonic() + 30
+    while subprocess.run(["pgrep", "-f", "lib/uav_search_agent/agent"], capture_output=True).returncode == 0:
+        assert time.monotonic() < deadline, "nodes outlived their launcher"
+        time.sleep(0.2)
+    _assert_nothing_left()

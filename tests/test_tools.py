@@ -37,3 +37,12 @@ def test_compare_runs_both_planners_on_the_same_seeds(tmp_path):
     assert "mpc" in r.stdout and "lawnmower" in r.stdout
     for x in rows:
         assert x["summary"]["invariant_violations"] == 0 and x["unexplored_area"]["0"] == 90000.0
+
+
+def test_same_seed_same_mission():
+    from uav_search_tools.runner import MissionParams, paper_scenario, run
+    a, _, _ = run(paper_scenario(9), MissionParams(duration=15.0))
+    b, _, _ = run(paper_scenario(9), MissionParams(duration=15.0))
+    assert a == b
+    c, _, _ = run(paper_scenario(10), MissionParams(duration=15.0))
+    assert c != a

@@ -1,4 +1,5 @@
 """Start ROS executables as OS processes and stop them cleanly (ROS-free)."""
+import ctypes
 import fcntl
 import os
 import signal
@@ -47,7 +48,7 @@ class ProcessGroup:
     def start(self, name, argv, log_path=None):
         out = open(log_path, "w") if log_path else subprocess.DEVNULL
         self.procs[name] = subprocess.Popen(argv, env=self.env, stdout=out, stderr=subprocess.STDOUT,
-                                            start_new_session=True)
+                                            start_new_session=True, preexec_fn=_die_with_parent)
         return self.procs[name]
 
     def first_exit(self, poll=0.1):
@@ -70,6 +71,15 @@ class ProcessGroup:
             except subprocess.TimeoutExpired:
                 _signal_group(p, signal.SIGKILL)
                 p.wait()
+
+
+def _die_with_parent():
+    """In the child: receive SIGTERM when the launcher dies, even by SIGKILL (Linux)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)        # PR_SET_PDEATHSIG
+    except OSError:
+        pass
 
 
 def _signal_group(p, sig):
