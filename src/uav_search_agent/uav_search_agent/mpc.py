@@ -158,6 +158,7 @@ class SmMpcPlanner:
         self.templates = FootprintTemplates(seeker, cones, params.cell, params.heading_bins)
         self.orient = np.array([c.orientation for c in cones])
         self.levels = [tuple(float(v) * dynamics.input_bound for v in lv) for lv in params.input_levels]
+        self._argmax = {}
 
     def seen_cells(self, state):
         """Keys cone * ncells + cell of the raster cells in F_{i,l}(state), all l."""
@@ -182,28 +183,37 @@ class SmMpcPlanner:
         cones, points = self._farthest_points(flat.reshape(len(self.cones), -1))
         if not len(cones):
             return tuple(0.0 for _ in range(self.params.horizon))
-        self._best, self._best_score = None, -math.inf
         self._scratch = np.zeros(flat.shape, dtype=bool)
-        self._search(state, (), np.zeros(len(self.cones)), flat, cones, points)
-        return tuple(float(u) for u in self._best)
+        leaves = []
+        self._search(state, (), np.zeros(len(self.cones)), flat, leaves)
+        best = self._best_leaf(leaves, cones, points)
+        return tuple(float(u) for u in leaves[best][0])
 
-    def _farthest_points(self, masks):
-        """x*_l: the unexplored cell farthest along v^c_l, for every non-empty cone l."""
+    def _farthest_points(self, flat_masks):
+        """x*_l: the unexplored cell farthest along v^c_l, for every non-empty cone l.
+
+        The raster only loses cells, so the argmax of the synced raster stays
+        valid while its cell is unexplored; it is recomputed only when cleared."""
         cones, points = [], []
-        r = self.raster
+        r, base = self.raster, self.raster.masks
         for l in range(len(self.cones)):
-            idx = np.flatnonzero(masks[l])
-            if len(idx) == 0:
-                continue
-            proj = r.gx[idx] * self.orient[l, 0] + r.gy[idx] * self.orient[l, 1]
-            k = idx[int(np.argmax(proj))]
-            cones.append(l)
-            points.append((r.gx[k], r.gy[k], 0.0))
+            k = self._argmax.get(l)
+            if k is None or not base[l, k]:
+                idx = np.flatnonzero(base[l])
+                k = idx[int(np.argmax(r.gx[idx] * self.orient[l, 0] + r.gy[idx] * self.orient[l, 1]))] if len(idx) else -1
+                self._argmax[l] = k
+            if k >= 0 and not flat_masks[l, k]:      # cleared by a neighbour's predicted footprint
+                idx = np.flatnonzero(flat_masks[l])
+                k = idx[int(np.argmax(r.gx[idx] * self.orient[l, 0] + r.gy[idx] * self.orient[l, 1]))] if len(idx) else -1
+            if k >= 0:
+                cones.append(l)
+                points.append((r.gx[k], r.gy[k], 0.0))
         return np.array(cones, dtype=int), np.array(points, dtype=float).reshape(-1, 3)
 
-    def _search(self, state, prefix, area, flat, cones, points):
-        """Depth-first over U_0 x ... x U_{h-1}; ``area`` is phi of the cells of
-        Xbar^P_l seen so far along the prefix (the union in eq. 27), per cone."""
+    def _search(self, state, prefix, area, flat, leaves):
+        """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
+        areas): ``area`` is phi of the cells of Xbar^P_l seen along the prefix (the
+        union in eq. 27), per cone."""
         depth = len(prefix)
         ncell = self.raster.nx * self.raster.ny
         for u in self.levels[depth]:
@@ -214,18 +224,21 @@ class SmMpcPlanner:
             grown = area + np.bincount(new // ncell, minlength=len(self.cones)) * self.raster.cell ** 2
             seq = prefix + (u,)
             if depth + 1 == self.params.horizon:
-                score = self._score(nxt, grown, cones, points)
-                if score > self._best_score:
-                    self._best, self._best_score = seq, score
+                leaves.append((seq, nxt, grown))
             else:
                 self._scratch[new] = True
-                self._search(nxt, seq, grown, flat, cones, points)
+                self._search(nxt, seq, grown, flat, leaves)
                 self._scratch[new] = False
 
-    def _score(self, last, area, cones, points):
-        """max_l J_l, eq. (27), from the end state x^{u,P}_{i,k+h} and the areas."""
+    def _best_leaf(self, leaves, cones, points):
+        """Index of the sequence with the largest max_l J_l, eq. (27); the first on ties."""
         p = self.params
-        vf = fov_orientation(last.heading, self.seeker)
-        aim = np.array(last.position) + p.lam * vf
-        j = area[cones] - p.alpha1 * np.linalg.norm(points - aim, axis=1) - p.alpha2 * (self.orient[cones] @ vf)
-        return float(j.max())
+        heading = np.array([s.heading for _, s, _ in leaves])
+        bx, by, bz = fov_orientation(0.0, self.seeker)
+        c, sn = np.cos(heading), np.sin(heading)
+        vf = np.column_stack([c * bx - sn * by, sn * bx + c * by, np.full(len(leaves), bz)])
+        aim = np.array([s.position for _, s, _ in leaves]) + p.lam * vf
+        area = np.array([a for _, _, a in leaves])[:, cones]
+        dist = np.linalg.norm(points[None, :, :] - aim[:, None, :], axis=2)
+        j = area - p.alpha1 * dist - p.alpha2 * (vf @ self.orient[cones].T)
+        return int(np.argmax(j.max(axis=1)))

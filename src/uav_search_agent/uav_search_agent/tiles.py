@@ -125,11 +125,13 @@ class TiledSets:
         """phi(S_l) per l."""
         return shapely.area(self.pieces).sum(axis=1)
 
-    def union_area(self, cache=None):
+    def union_area(self, cache=None, shared=None):
         """phi(union_l S_l): eq. (12) measured tile by tile.
 
         ``cache`` (a dict the caller keeps between calls) remembers each tile's
         pieces and union area; tiles whose pieces are exactly unchanged reuse it.
+        ``shared`` (a dict several callers may share, e.g. the UAVs of a fleet, who
+        mostly hold equal pieces) maps the exact WKB of a tile's pieces to its area.
         """
         cache = {} if cache is None else cache
         prev = cache.get("pieces")
@@ -140,14 +142,30 @@ class TiledSets:
             changed = np.flatnonzero(np.any(~shapely.equals_exact(self.pieces, prev, 0.0), axis=0))
         areas = cache["areas"]
         if len(changed):
-            # A tile where some S_l is still the whole tile is whole in the union.
-            whole = np.any(shapely.equals_exact(self.pieces[:, changed], self.tiling.boxes[changed], 0.0), axis=0)
-            areas[changed[whole]] = shapely.area(self.tiling.boxes[changed[whole]])
-            rest = changed[~whole]
-            if len(rest):
-                areas[rest] = shapely.area(shapely.union_all(self.pieces[:, rest], axis=0))
+            areas[changed] = self._tile_union_areas(changed, {} if shared is None else shared)
         cache["pieces"] = self.pieces.copy()
         return float(areas.sum())
+
+    def _tile_union_areas(self, tiles, shared):
+        out = np.zeros(len(tiles))
+        # a tile where some S_l is still the whole tile is whole in the union
+        whole = np.any(shapely.equals_exact(self.pieces[:, tiles], self.tiling.boxes[tiles], 0.0), axis=0)
+        out[whole] = shapely.area(self.tiling.boxes[tiles[whole]])
+        rest = np.flatnonzero(~whole)
+        if not len(rest):
+            return out
+        wkb = shapely.to_wkb(self.pieces[:, tiles[rest]])
+        keys = [b"|".join(col) for col in wkb.T]
+        todo = [k for k, key in enumerate(keys) if key not in shared]
+        if todo:
+            cols = tiles[rest[todo]]
+            for key, area in zip((keys[k] for k in todo),
+                                 shapely.area(shapely.union_all(self.pieces[:, cols], axis=0))):
+                shared[key] = float(area)
+        out[rest] = [shared[key] for key in keys]
+        if len(shared) > 100000:
+            shared.clear()
+        return out
 
     def union_within(self, bounds):
         """(union_l S_l) restricted to the tiles meeting ``bounds`` (exact there)."""

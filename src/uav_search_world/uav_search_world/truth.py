@@ -35,11 +35,13 @@ def invariant_violations(uav_id, estimate, targets):
 def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
     """Means over UAVs of phi(Xbar), phi(Xbar_l), the cone groups, phi(X) and Phi, Sec. VI.
 
-    caches: one dict per UAV kept by the caller between steps (see TiledSets.union_area)."""
+    caches: one dict per UAV kept by the caller between steps, plus the dict
+    ``caches[0]["shared"]`` common to all (see TiledSets.union_area)."""
     caches = caches if caches is not None else [None] * len(estimates)
+    shared = caches[0].setdefault("shared", {}) if caches and caches[0] is not None else None
     per_cone = np.array([e.unexplored.areas() for e in estimates])
     cone_count = per_cone.shape[1]
-    union = [e.unexplored.union_area(c) for e, c in zip(estimates, caches)]
+    union = [e.unexplored.union_area(c, shared) for e, c in zip(estimates, caches)]
     target_sets = [shapely.union_all(list(e.targets.values())).area if e.targets else 0.0 for e in estimates]
     phi = [sum(x.area for x in e.targets.values()) + per_cone[i].sum() / cone_count
            for i, e in enumerate(estimates)]
