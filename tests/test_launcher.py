@@ -34,6 +34,8 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
             assert a[k] == b[k], (a["step"], k, a[k], b[k])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["invariant_violations"] == 0 and summary["rejections"] == {}
+    for log in out.glob("*.log"):          # no timeouts, no rejections: every message on time
+        assert "WARN" not in log.read_text(), log.read_text()
 
 
 def test_interrupt_stops_every_process(tmp_path):

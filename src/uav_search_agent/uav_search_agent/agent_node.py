@@ -102,17 +102,24 @@ class AgentNode(Node):
         early_e = {(k, s): e for (k, s), e in self.estimates.items() if k == msg.step and s in neighbours}
         early_p = {(k, s): p for (k, s), p in self.plans.items() if k == msg.step and s in neighbours}
         self._reset_step_state()
-        self.step, self.neighbours = int(msg.step), neighbours
+        self.step, self.neighbours, self.stamp = int(msg.step), neighbours, msg.header.stamp
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
         self.pub_estimate.publish(estimate_msg(self.uav_id, self.step, self.agent.estimate(), msg.header.stamp))
         self.deadline = time.monotonic() + self.wait_timeout
         self.progress()
 
+    def _accepted_steps(self):
+        """The current step and the next; before the first observation is processed,
+        the step of the one held (neighbours may already be sending for it)."""
+        if self.step is not None:
+            return (self.step, self.step + 1)
+        return (int(self.held_observation.step),) if self.held_observation is not None else (0,)
+
     def _check_sender(self, kind, sender, step):
         if sender == self.uav_id:
             raise MessageError(f"{kind} from this UAV's own id {sender}")
-        if self.step is None or step not in (self.step, self.step + 1):
+        if step not in self._accepted_steps():
             raise MessageError(f"{kind} for step {step}, current step is {self.step}")
         if step == self.step and sender not in self.neighbours:
             raise MessageError(f"{kind} from UAV {sender}, not a neighbour at step {step} ({list(self.neighbours)})")
@@ -172,9 +179,8 @@ class AgentNode(Node):
         if missing:
             self.get_logger().warning(f"step {k}: no plan from UAV(s) {missing} within {self.wait_timeout} s")
         seq = self.agent.plan([self.plans[(k, n)] for n in lower if (k, n) in self.plans])
-        stamp = self.get_clock().now().to_msg()
-        self.pub_plan.publish(plan_msg(self.uav_id, k, self.agent.state, seq, stamp))
-        self.pub_control.publish(control_msg(self.uav_id, k, seq[0], stamp))
+        self.pub_plan.publish(plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp))
+        self.pub_control.publish(control_msg(self.uav_id, k, seq[0], self.stamp))
         self.planned = True
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
         self.plans = {key: v for key, v in self.plans.items() if key[0] > k}

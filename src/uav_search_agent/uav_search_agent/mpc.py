@@ -84,7 +84,9 @@ class UnexploredRaster:
     def sync(self, tiled):
         """Re-rasterise the pieces that changed (by identity) since the last sync.
 
-        Sets only shrink, so only cells still marked unexplored are tested."""
+        The synced pieces are kept referenced, so that no new piece can reuse the
+        id of one of them. Sets only shrink, so only cells still marked
+        unexplored are tested."""
         ids = tiled.piece_ids()
         rows, cols = np.nonzero(ids != self._ids)
         if len(rows):
@@ -95,7 +97,7 @@ class UnexploredRaster:
             flat, owner = flat[live], owner[live]
             inside = shapely.contains_xy(tiled.pieces[rows, cols][owner], self.gx[flat], self.gy[flat])
             self.masks[rows[owner], flat] = inside
-        self._ids = ids
+        self._ids, self._synced = ids, tiled.pieces.copy()
 
 
 class FootprintTemplates:

@@ -18,6 +18,7 @@ are computed on a worker thread while step k + 1 runs.
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 import json
+import math
 import os
 import sys
 import threading
@@ -200,7 +201,7 @@ class WorldNode(Node):
             return self.reject("control", f"on /uav{i}/control but uav_id is {m.uav_id}")
         if not self.started or m.step != k:
             return self.reject("control", f"UAV {i} control for step {m.step}, world at step {k}")
-        if not (abs(m.input) < float("inf")):
+        if not math.isfinite(m.input):
             return self.reject("control", f"UAV {i} non-finite input")
         self.controls[i] = float(m.input)
         if len(self.controls) == len(self.ids):
