@@ -38,52 +38,59 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
         assert "WARN" not in log.read_text(), log.read_text()
 
 
-def test_interrupt_stops_every_process(tmp_path):
-    out = tmp_path / "int"
-    p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    _wait_for_world(out, p)
-    os.killpg(p.pid, signal.SIGINT)
-    assert p.wait(timeout=60) == 130
-    _assert_nothing_left()
+def _start(out, **popen):
+    return subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
+                            start_new_session=True, **popen)
 
 
-def _wait_for_world(out, p):
+def _children_once_up(out, p):
+    """PIDs of this launcher's nodes (world and agents), once the world is up."""
     log = out / "world.log"
     deadline = time.monotonic() + 120
     while not (log.exists() and "world: seed" in log.read_text()):
         assert time.monotonic() < deadline and p.poll() is None
         time.sleep(0.2)
+    kids = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+    assert len(kids) == 5, kids
+    return [int(k) for k in kids]
 
 
-def _assert_nothing_left():
-    for exe in ("lib/uav_search_world/world", "lib/uav_search_agent/agent"):
-        left = subprocess.run(["pgrep", "-f", exe], capture_output=True, text=True).stdout
-        assert left.strip() == "", f"{exe} left running: {left}"
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _wait_gone(pids, timeout=30):
+    deadline = time.monotonic() + timeout
+    while any(_alive(k) for k in pids):
+        assert time.monotonic() < deadline, f"left running: {[k for k in pids if _alive(k)]}"
+        time.sleep(0.2)
+
+
+def test_interrupt_stops_every_process(tmp_path):
+    p = _start(tmp_path / "int", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kids = _children_once_up(tmp_path / "int", p)
+    os.killpg(p.pid, signal.SIGINT)
+    assert p.wait(timeout=60) == 130
+    _wait_gone(kids, timeout=1)
 
 
 def test_a_crashed_node_stops_the_mission(tmp_path):
-    out = tmp_path / "crash"
-    p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    _wait_for_world(out, p)
-    victim = subprocess.run(["pgrep", "-f", "uav_id:=3"], capture_output=True, text=True).stdout.split()
-    assert victim
-    os.kill(int(victim[0]), signal.SIGKILL)
+    p = _start(tmp_path / "crash", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(tmp_path / "crash", p)
+    victim = next(k for k in kids if "uav_id:=3" in open(f"/proc/{k}/cmdline").read().replace("\0", " "))
+    os.kill(victim, signal.SIGKILL)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 1 and "uav3 exited" in err
-    _assert_nothing_left()
+    _wait_gone(kids, timeout=1)
 
 
 def test_a_killed_launcher_takes_its_nodes_along(tmp_path):
-    out = tmp_path / "orphans"
-    p = subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    _wait_for_world(out, p)
+    p = _start(tmp_path / "orphans", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kids = _children_once_up(tmp_path / "orphans", p)
     p.kill()                                   # SIGKILL: the launcher cannot clean up itself
     p.wait()
-    deadline = time.monotonic() + 30
-    while subprocess.run(["pgrep", "-f", "lib/uav_search_agent/agent"], capture_output=True).returncode == 0:
-        assert time.monotonic() < deadline, "nodes outlived their launcher"
-        time.sleep(0.2)
-    _assert_nothing_left()
+    _wait_gone(kids)

@@ -45,15 +45,42 @@ def tiled_set_msg(pieces):
 
 
 class SetDecoder:
-    """Decodes PolygonSets. A tiled set's members are validated once: a member
-    whose canonical WKB was validated before is reused (same bytes, same polygon)."""
+    """Decodes PolygonSets, validating each distinct payload once.
 
-    def __init__(self, region, capacity=50000):
-        self.region, self.capacity, self._valid = region, capacity, set()
+    A set whose exact bytes were decoded before is reused whole (most sets do
+    not change from one step to the next); otherwise each member whose
+    canonical WKB was validated before is reused (same bytes, same polygon).
+    The human-readable summary fields are checked against the payload always.
+    """
+
+    def __init__(self, region, capacity=50000, set_capacity=2048):
+        self.region, self.capacity, self.set_capacity = region, capacity, set_capacity
+        self._valid, self._sets = set(), {}
 
     def members(self, msg):
         """The set as an object array of validated members; raises MessageError."""
         data = bytes(msg.wkb)
+        hit = self._sets.get(data)
+        if hit is None:
+            hit = self._decode(data)
+            if len(self._sets) >= self.set_capacity:
+                self._sets.clear()
+            self._sets[data] = hit
+        parts, (area, n, bounds) = hit
+        scale = max(1.0, abs(area))
+        if not (math.isclose(area, msg.area, rel_tol=1e-9, abs_tol=1e-6 * scale) and n == msg.vertex_count
+                and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(bounds, msg.bounds))):
+            raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
+        return parts
+
+    def geometry(self, msg):
+        """The set as one geometry (a Polygon, MultiPolygon or the empty set)."""
+        parts = self.members(msg)
+        if not len(parts):
+            return EMPTY
+        return parts[0] if len(parts) == 1 else shapely.union_all(parts)
+
+    def _decode(self, data):
         try:
             if len(data) > MAX_WKB_BYTES:
                 raise PolygonSetError(f"payload of {len(data)} bytes exceeds {MAX_WKB_BYTES}")
@@ -70,12 +97,8 @@ class SetDecoder:
         if len(self._valid) > self.capacity:
             self._valid.clear()
         self._valid.update(keys[new])
-        area, n, bounds = summary_of(parts)
-        scale = max(1.0, abs(area))
-        if not (math.isclose(area, msg.area, rel_tol=1e-9, abs_tol=1e-6 * scale) and n == msg.vertex_count
-                and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(bounds, msg.bounds))):
-            raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
-        return parts[~shapely.is_empty(parts)]
+        parts = parts[~shapely.is_empty(parts)] if len(parts) else parts
+        return parts, summary_of(parts)
 
 
 def polygon_set_from_msg(msg, region=None):
@@ -177,7 +200,7 @@ def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, toleranc
     for t in m.targets:
         if int(t.target_id) in targets:
             raise MessageError(f"estimate rejected: target {t.target_id} listed twice")
-        geom = polygon_set_from_msg(t.set, decoder.region)
+        geom = decoder.geometry(t.set)
         if geom.is_empty:
             raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
         targets[int(t.target_id)] = geom
