@@ -157,3 +157,21 @@ def test_bad_input_is_rejected_and_changes_nothing(ros_context, tmp_path):
         assert all(r["invariant_violations"] == 0 for r in g.world.records)
     finally:
         g.close()
+
+
+def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path):
+    import time
+    uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
+    path, _ = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1, 2], duration=3.0, mode="realtime")
+    try:
+        spin_until(g.ex, lambda: g.world.started)
+        t0 = time.monotonic()
+        g.run_to_end()
+        elapsed = time.monotonic() - t0
+        assert len(g.world.records) == 6
+        assert elapsed >= 5 * 0.5 - 0.1            # steps 1..5 each wait for their period
+        assert g.world.missed_controls == 0
+        assert all(r["invariant_violations"] == 0 for r in g.world.records)
+    finally:
+        g.close()

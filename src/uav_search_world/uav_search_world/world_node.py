@@ -10,7 +10,8 @@ Topics (absolute):
 Modes: ``lockstep`` advances step k when every UAV has sent its estimate, plan
 and control for k (or after ``control_timeout`` s, warning with the late UAVs'
 ids): deterministic. ``realtime`` advances every period T of wall time; a
-missing control is replaced by the previous input and counted.
+missing control is replaced by the previous input and counted. In both modes
+step 0 waits for every UAV (start-up: their publishers are still matching).
 
 The metrics of step k (decoding every estimate, the invariant on ground truth)
 are computed on a worker thread while step k + 1 runs.
@@ -142,7 +143,7 @@ class WorldNode(Node):
             return
         k = self.world.step_index
         late = [i for i in self.ids if i not in self.controls or i not in self.plans or i not in self.estimates]
-        if self.mode == "realtime":
+        if self.mode == "realtime" and (k > 0 or not late):    # step 0 is the start-up handshake
             self.missed_controls += len([i for i in self.ids if i not in self.controls])
             self.end_step()
         elif not late:
