@@ -14,8 +14,7 @@ from uav_search_msgs.msg import (ControlCommand, Detection, Observation, Planned
 
 from .dynamics import UavState
 from .estimator import Estimate
-from .polygons import (EMPTY, MAX_WKB_BYTES, PolygonSetError, check_members, encode_members, from_wkb, members,
-                       same_summary, summary, summary_of, to_wkb)
+from .polygons import EMPTY, PolygonSetError, encode_members, from_wkb, members, summary, summary_of, to_wkb
 from .tiles import TiledSets
 
 MAX_TARGETS = 256
@@ -81,35 +80,19 @@ class SetDecoder:
         return parts[0] if len(parts) == 1 else shapely.union_all(parts)
 
     def _decode(self, data):
-        try:
-            if len(data) > MAX_WKB_BYTES:
-                raise PolygonSetError(f"payload of {len(data)} bytes exceeds {MAX_WKB_BYTES}")
-            try:
-                geom = shapely.from_wkb(data) if data else EMPTY
-            except Exception as exc:  # GEOSException or ValueError
-                raise PolygonSetError(f"undecodable WKB: {exc}") from None
-            parts = members(geom)
-            keys = shapely.to_wkb(parts, output_dimension=2, byte_order=1, flavor="iso") if len(parts) else parts
-            new = np.array([k not in self._valid for k in keys], dtype=bool)
-            check_members(parts[new], self.region)
-        except PolygonSetError as exc:
-            raise MessageError(f"polygon set rejected: {exc}") from None
         if len(self._valid) > self.capacity:
             self._valid.clear()
-        self._valid.update(keys[new])
+        try:
+            parts = members(from_wkb(data, self.region, known=self._valid))
+        except PolygonSetError as exc:
+            raise MessageError(f"polygon set rejected: {exc}") from None
         parts = parts[~shapely.is_empty(parts)] if len(parts) else parts
         return parts, summary_of(parts)
 
 
 def polygon_set_from_msg(msg, region=None):
-    """Decode and check one PolygonSet; the summary fields must match the payload."""
-    try:
-        geom = from_wkb(bytes(msg.wkb), bounds=region)
-    except PolygonSetError as exc:
-        raise MessageError(f"polygon set rejected: {exc}") from None
-    if not same_summary(geom, msg.area, msg.vertex_count, tuple(msg.bounds)):
-        raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
-    return geom
+    """Decode and check one PolygonSet (no caching); raises MessageError."""
+    return SetDecoder(region).geometry(msg)
 
 
 # --- states and plans --------------------------------------------------------------

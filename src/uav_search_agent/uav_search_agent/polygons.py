@@ -80,13 +80,15 @@ def to_wkb(geom):
     return shapely.to_wkb(geom, output_dimension=2, byte_order=1, flavor="iso")
 
 
-def from_wkb(data, bounds=None):
+def from_wkb(data, bounds=None, known=None):
     """Decode and validate a polygon set. Raises PolygonSetError with the reason.
 
     A set is a Polygon, a MultiPolygon, or a GeometryCollection of them (the
     tiled form: the set is the union of the members). Checks: size, WKB
     syntax, geometry types, finite coordinates, vertex count, validity of
-    every polygon, and (if given) that it lies inside ``bounds``.
+    every polygon, and (if given) that it lies inside ``bounds``. ``known`` (a
+    set the caller keeps) holds the canonical WKB of members validated before:
+    those are not checked again, and the newly validated ones are added.
     """
     data = bytes(data)
     if not data:
@@ -99,7 +101,14 @@ def from_wkb(data, bounds=None):
         raise PolygonSetError(f"undecodable WKB: {exc}") from None
     if not isinstance(geom, (Polygon, MultiPolygon, GeometryCollection)):
         raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, got {geom.geom_type}")
-    check_members(members(geom), bounds)
+    parts = members(geom)
+    if known is None:
+        check_members(parts, bounds)
+        return geom
+    keys = shapely.to_wkb(parts, output_dimension=2, byte_order=1, flavor="iso") if len(parts) else parts
+    new = np.array([k not in known for k in keys], dtype=bool)
+    check_members(parts[new], bounds)
+    known.update(keys[new])
     return geom
 
 
@@ -147,11 +156,3 @@ def encode_members(parts):
     if not len(parts):
         return b""
     return to_wkb(shapely.geometrycollections(list(parts)))
-
-
-def same_summary(geom, area, vertices, bounds, rel=1e-9):
-    """True when the human-readable fields agree with the decoded set."""
-    a, n, b = summary(geom)
-    scale = max(1.0, abs(a))
-    return (math.isclose(a, area, rel_tol=rel, abs_tol=1e-6 * scale) and n == vertices
-            and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(b, bounds)))
