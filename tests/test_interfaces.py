@@ -3,7 +3,6 @@ interfaces are found the way `ros2 topic echo` finds them; polygon sets
 survive the encoding and malformed ones are rejected."""
 import array
 import importlib
-import os
 
 import pytest
 import shapely

@@ -6,7 +6,6 @@ import signal
 import subprocess
 import time
 
-import pytest
 
 from test_ros_run import resolve
 

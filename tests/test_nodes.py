@@ -4,7 +4,6 @@ order, the invariant at every step, and rejection of bad input."""
 import math
 
 import numpy as np
-import pytest
 from shapely.geometry import box
 
 from helpers import spin_until
@@ -13,7 +12,7 @@ from helpers import spin_until
 def make_scenario(tmp_path, uavs, targets=None):
     """A saved scenario with the given UAV states [(id, x, y, heading)]."""
     from uav_search_agent.dynamics import UavState
-    from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
+    from uav_search_world.scenario import ScenarioParams, generate
     base = generate(5, ScenarioParams(uav_count=len(uavs)))
     base.uavs = [(i, UavState(x, y, 100.0, heading=h)) for i, x, y, h in uavs]
     if targets is not None:
@@ -127,10 +126,8 @@ def bad_estimates(good):
 
 
 def test_bad_input_is_rejected_and_changes_nothing(ros_context, tmp_path):
-    import copy
     import shapely
     from uav_search_agent import msg_conversions as mc
-    from uav_search_msgs.msg import PlannedInputs
     uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
     path, _ = make_scenario(tmp_path, uavs)
     g = Graph(ros_context, path, [1, 2], duration=6.0)

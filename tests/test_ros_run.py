@@ -3,7 +3,6 @@ under the package's prefix in the ament index, and the nodes come up on the
 graph with `--ros-args -p uav_id:=2 -r __ns:=/uav2`."""
 import os
 import subprocess
-import sys
 
 import pytest
 

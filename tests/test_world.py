@@ -1,8 +1,6 @@
 """World model: line of sight, assumption (10), scenarios, detections, communication."""
-import math
 
 import numpy as np
-import pytest
 
 from uav_search_agent.dynamics import UavState
 from uav_search_agent.seeker import ConeGeometry, SeekerParams, reach

@@ -6,7 +6,6 @@ never return a partial object.
 import array
 import math
 
-import numpy as np
 import shapely
 
 from uav_search_msgs.msg import (ControlCommand, Detection, Observation, PlannedInputs, PolygonSet,

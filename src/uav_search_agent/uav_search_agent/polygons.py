@@ -5,25 +5,19 @@ plane. This module holds what every user of sets shares: the empty set, the
 vertex count, the sound outer simplification, and the WKB codec with the
 validation a receiver applies.
 """
-import math
 
 import numpy as np
 import shapely
-from shapely.geometry import GeometryCollection, MultiPolygon, Polygon, box
+from shapely.geometry import GeometryCollection, MultiPolygon, Polygon
 
 EMPTY = Polygon()
 MAX_WKB_BYTES = 1 << 20
 MAX_VERTICES = 20000
-_POLYGONAL = (3, 6)       # shapely type ids: Polygon, MultiPolygon
+POLYGONAL_TYPES = (3, 6)  # shapely type ids: Polygon, MultiPolygon
 
 
 class PolygonSetError(ValueError):
     """A polygon payload that is not a valid set of ground locations."""
-
-
-def region(bounds):
-    """The rectangle [x0, x1] x [y0, y1] as a Polygon; bounds = (x0, y0, x1, y1)."""
-    return box(*bounds)
 
 
 def polygonal(geom):
@@ -116,7 +110,7 @@ def check_members(parts, bounds=None):
     """Validate decoded members (an object array); raises PolygonSetError."""
     if not len(parts):
         return
-    if not np.all(np.isin(shapely.get_type_id(parts), _POLYGONAL)):
+    if not np.all(np.isin(shapely.get_type_id(parts), POLYGONAL_TYPES)):
         raise PolygonSetError("expected Polygon, MultiPolygon or a GeometryCollection of them")
     coords = shapely.get_coordinates(parts)
     if not np.all(np.isfinite(coords)):

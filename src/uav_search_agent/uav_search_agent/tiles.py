@@ -12,9 +12,7 @@ import math
 import numpy as np
 import shapely
 
-from .polygons import EMPTY, members, outer_simplify, polygonal, vertex_count
-
-_POLYGON_TYPES = (3, 6)   # shapely type ids of Polygon, MultiPolygon
+from .polygons import EMPTY, POLYGONAL_TYPES, members, outer_simplify, polygonal, vertex_count
 
 
 class Tiling:
@@ -110,7 +108,7 @@ class TiledSets:
         """Polygonal part, sound outer simplification above the vertex cap, normal form."""
         geoms = np.asarray(geoms, dtype=object)
         types = shapely.get_type_id(geoms)
-        odd = np.flatnonzero(~np.isin(types, _POLYGON_TYPES) | shapely.is_empty(geoms))
+        odd = np.flatnonzero(~np.isin(types, POLYGONAL_TYPES) | shapely.is_empty(geoms))
         for k in odd:
             geoms[k] = polygonal(geoms[k])
         big = np.flatnonzero(shapely.get_num_coordinates(geoms) > self.max_vertices)
