@@ -118,6 +118,8 @@ def test_interfaces_are_in_the_ament_index_and_import_by_name():
         # what `ros2 topic echo` does with "uav_search_msgs/msg/<Name>"
         pkg, kind, typ = f"uav_search_msgs/msg/{name}".split("/")
         cls = getattr(importlib.import_module(f"{pkg}.{kind}"), typ)
-        assert cls.__name__ == name and hasattr(cls, "_TYPE_SUPPORT") or hasattr(cls, "__class__")
+        assert cls.__name__ == name
+        cls.__import_type_support__()              # what a subscriber created from the name does
+        assert cls._TYPE_SUPPORT is not None
     for pkg in ("uav_search_agent", "uav_search_world", "uav_search_tools"):
         assert pkg in get_resources("packages")
