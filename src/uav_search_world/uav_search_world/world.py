@@ -82,10 +82,10 @@ class World:
                 out.append((a, b, dist))
         return out
 
-    def neighbours(self):
-        """N_{i,k} for every UAV."""
+    def neighbours(self, links=None):
+        """N_{i,k} for every UAV (from ``links`` when already computed)."""
         nb = {i: set() for i in self.uav_ids}
-        for a, b, _ in self.links():
+        for a, b, _ in (self.links() if links is None else links):
             nb[a].add(b)
             nb[b].add(a)
         return nb

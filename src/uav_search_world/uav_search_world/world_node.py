@@ -158,7 +158,7 @@ class WorldNode(Node):
         stamp = self.sim_time(k)
         self.pub_clock.publish(Clock(clock=stamp))
         self.links = w.links()
-        nb = w.neighbours()
+        nb = w.neighbours(self.links)
         self.publish_graph(k, stamp)
         if self.p["publish_truth"]:
             self.publish_truth(k, stamp)
