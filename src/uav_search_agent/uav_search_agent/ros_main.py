@@ -2,20 +2,22 @@
 
 A bad parameter (ValueError while building the node) exits with code 2 and
 one clear line on stderr; Ctrl-C or SIGTERM, even during start-up, exits
-quietly.
+quietly. The executor is built before the node, so a signal that arrives once
+the node is on the graph never meets a half-built executor.
 """
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 
 def run(factory, package, spin=None, args=None):
-    """Build ``factory()`` and spin it (or call ``spin(node)``); return the exit code."""
+    """Build ``factory()`` and spin it (or call ``spin(node, executor)``); return the exit code."""
     rclpy.init(args=args)
-    node = None
+    node = executor = None
     try:
         try:
+            executor = SingleThreadedExecutor()
             node = factory()
         except ValueError as exc:
             if rclpy.ok():
@@ -27,7 +29,8 @@ def run(factory, package, spin=None, args=None):
                 return 0
             raise
         try:
-            return (spin or _spin_forever)(node)
+            executor.add_node(node)
+            return (spin or _spin_forever)(node, executor)
         except Exception:
             if not rclpy.ok():      # a callback ran into the shutdown a signal started
                 return 0
@@ -35,11 +38,13 @@ def run(factory, package, spin=None, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
 
 
-def _spin_forever(node):
-    rclpy.spin(node)
+def _spin_forever(node, executor):
+    executor.spin()
     return 0

@@ -346,10 +346,10 @@ class WorldNode(Node):
         self.get_logger().info(f"mission finished: {json.dumps(summary)}")
 
 
-def spin_until_finished(node):
+def spin_until_finished(node, executor):
     """Spin until the mission ends; exit code 1 if it failed."""
     while rclpy.ok() and not node.finished:
-        rclpy.spin_once(node, timeout_sec=0.1)
+        executor.spin_once(timeout_sec=0.1)
     return 1 if node.failed else 0
 
 
