@@ -4,6 +4,7 @@ survive the encoding and malformed ones are rejected."""
 import array
 import importlib
 
+import numpy as np
 import pytest
 import shapely
 from shapely.geometry import box
@@ -85,6 +86,17 @@ def test_every_message_type_crosses_between_two_nodes(ros_context, name):
     b.destroy_node()
 
 
+def _collection(*geoms):
+    return array.array("B", shapely.to_wkb(shapely.geometrycollections(list(geoms)), flavor="iso"))
+
+
+def _with_nan():
+    """A collection of one square whose second vertex has y = NaN (ring closed)."""
+    wkb = _collection(box(0, 0, 1, 1))
+    wkb[46:54] = array.array("B", np.array([np.nan], "<f8").tobytes())    # 9 + 9 + 4 + 16 + 8
+    return wkb
+
+
 def test_polygon_set_round_trip_through_the_encoding():
     from uav_search_agent import msg_conversions as mc
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
@@ -99,8 +111,16 @@ def test_polygon_set_round_trip_through_the_encoding():
     (lambda m: setattr(m, "area", m.area + 1.0), "disagree"),
     (lambda m: setattr(m, "vertex_count", 3), "disagree"),
     (lambda m: setattr(m, "wkb", array.array("B", shapely.to_wkb(shapely.Point(0, 0)))), "expected Polygon"),
+    (lambda m: m.wkb.extend(b"\x00"), "trailing"),
+    (lambda m: setattr(m, "wkb", array.array("B", b"\x07" + bytes(m.wkb)[1:])), "byte-order"),
+    (lambda m: setattr(m, "wkb", _collection(shapely.Point(0, 0))), "polygonal members"),
+    (lambda m: setattr(m, "wkb", _collection(box(0, 0, 1, 1))[:-8]), "truncated"),
+    (lambda m: setattr(m, "wkb", _collection(shapely.Polygon([(0, 0), (2, 2), (2, 0), (0, 2)]))), "invalid"),
+    (lambda m: setattr(m, "wkb", _with_nan()), "non-finite"),
+    (lambda m: setattr(m, "wkb", _collection(box(0, 0, 400, 10))), "outside the region"),
 ])
 def test_malformed_polygon_payload_is_rejected(corrupt, reason):
+    """Through the decoder every receiver uses (the tiled form: a collection of members)."""
     from uav_search_agent import msg_conversions as mc
     msg = sample("PolygonSet")
     corrupt(msg)

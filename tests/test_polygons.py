@@ -92,3 +92,29 @@ def test_union_area_cache_gives_the_uncached_value():
     expected = shapely.union_all([carved(5, 10), carved(6, 10), carved(7, 10)]).area
     assert sets.union_area(cache) == pytest.approx(expected, rel=1e-9)
     assert sets.union_area() == pytest.approx(expected, rel=1e-9)
+
+
+def test_set_decoder_gives_back_the_pieces_sent_with_and_without_its_caches():
+    """The receivers' decoder (member cache, home tiles, a tiny capacity that
+    forces evictions) rebuilds exactly the sender's pieces, step after step."""
+    from uav_search_agent.estimator import Estimate
+    from uav_search_agent.msg_conversions import SetDecoder, estimate_from_msg, estimate_msg
+    tiling = Tiling(REGION, 50.0)
+    cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)
+    sets = TiledSets.from_sets(tiling, [carved(8, 10), carved(9, 10)])
+    for k, cut in enumerate([box(10, 10, 70, 90), Polygon([(120, 30), (260, 80), (150, 210)]), box(0, 0, 300, 20)]):
+        sets.subtract([cut, None])
+        msg = estimate_msg(1, k, Estimate(targets={3: box(5, 5, 9, 9)}, unexplored=sets))
+        for decoder in (cached, tiny, SetDecoder(REGION)):
+            back = estimate_from_msg(msg, tiling, 2, decoder)
+            assert np.all(shapely.equals_exact(back.unexplored.pieces, sets.pieces, 0.0))
+            assert back.targets[3].equals_exact(box(5, 5, 9, 9), 0.0)
+
+
+def test_a_member_alone_in_its_tile_and_a_cut_member_share_the_tile():
+    tiling = Tiling(REGION, 50.0)
+    parts = np.array([box(10, 10, 20, 20), box(30, 30, 80, 80)], dtype=object)
+    s = shapely.union_all(parts)
+    sets = TiledSets.from_members(tiling, [parts])
+    assert sets.areas()[0] == pytest.approx(s.area)
+    assert sets.set_of(0).symmetric_difference(s).area < 1e-9

@@ -56,7 +56,7 @@ class AgentNode(Node):
         params = build(AgentParams(), values)
         self.uav_id = uav_id
         self.agent = Agent(uav_id, params, fleet=fleet)
-        self.decoder = SetDecoder(params.estimator.region)
+        self.decoder = SetDecoder(params.estimator.region, self.agent.estimator.tiling)
         self.rejections = Counter()
         self.step = None
         self.held_observation = None

@@ -6,6 +6,7 @@ never return a partial object.
 import array
 import math
 
+import numpy as np
 import shapely
 
 from uav_search_msgs.msg import (ControlCommand, Detection, Observation, PlannedInputs, PolygonSet,
@@ -13,7 +14,8 @@ from uav_search_msgs.msg import (ControlCommand, Detection, Observation, Planned
 
 from .dynamics import UavState
 from .estimator import Estimate
-from .polygons import EMPTY, PolygonSetError, encode_members, from_wkb, members, summary, summary_of, to_wkb
+from .polygons import (EMPTY, PolygonSetError, check_members, encode_members, member_payloads, summary, summary_of,
+                       to_wkb, vertex_counts)
 from .tiles import TiledSets
 
 MAX_TARGETS = 256
@@ -46,30 +48,26 @@ class SetDecoder:
     """Decodes PolygonSets, validating each distinct payload once.
 
     A set whose exact bytes were decoded before is reused whole (most sets do
-    not change from one step to the next); otherwise each member whose
-    canonical WKB was validated before is reused (same bytes, same polygon).
-    The human-readable summary fields are checked against the payload always.
+    not change from one step to the next); otherwise the payload is sliced
+    into its members' WKB (polygons.member_payloads) and each member seen
+    before is reused (same bytes, same validated polygon).
+    With a ``tiling``, each member also remembers its home tile. The
+    human-readable summary fields are checked against the payload always.
     """
 
-    def __init__(self, region, capacity=50000, set_capacity=2048):
-        self.region, self.capacity, self.set_capacity = region, capacity, set_capacity
-        self._valid, self._sets = set(), {}
+    def __init__(self, region, tiling=None, capacity=50000, set_capacity=2048):
+        self.region, self.tiling = region, tiling
+        self.capacity, self.set_capacity = capacity, set_capacity
+        self._members, self._sets = {}, {}
 
     def members(self, msg):
         """The set as an object array of validated members; raises MessageError."""
-        data = bytes(msg.wkb)
-        hit = self._sets.get(data)
-        if hit is None:
-            hit = self._decode(data)
-            if len(self._sets) >= self.set_capacity:
-                self._sets.clear()
-            self._sets[data] = hit
-        parts, (area, n, bounds) = hit
-        scale = max(1.0, abs(area))
-        if not (math.isclose(area, msg.area, rel_tol=1e-9, abs_tol=1e-6 * scale) and n == msg.vertex_count
-                and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(bounds, msg.bounds))):
-            raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
-        return parts
+        return self._lookup(msg)[0]
+
+    def tiled_members(self, msg):
+        """(members, home tile of each or None); raises MessageError."""
+        parts, _, homes = self._lookup(msg)
+        return parts, homes
 
     def geometry(self, msg):
         """The set as one geometry (a Polygon, MultiPolygon or the empty set)."""
@@ -78,15 +76,60 @@ class SetDecoder:
             return EMPTY
         return parts[0] if len(parts) == 1 else shapely.union_all(parts)
 
+    def _lookup(self, msg):
+        data = bytes(msg.wkb)
+        hit = self._sets.get(data)
+        if hit is None:
+            hit = self._decode(data)
+            if len(self._sets) >= self.set_capacity:
+                self._sets.clear()
+            self._sets[data] = hit
+        parts, (area, n, bounds), _ = hit
+        scale = max(1.0, abs(area))
+        if not (math.isclose(area, msg.area, rel_tol=1e-9, abs_tol=1e-6 * scale) and n == msg.vertex_count
+                and all(math.isclose(p, q, abs_tol=1e-6) for p, q in zip(bounds, msg.bounds))):
+            raise MessageError("polygon set rejected: area, vertex_count or bounds disagree with the payload")
+        return hit
+
     def _decode(self, data):
-        if len(self._valid) > self.capacity:
-            self._valid.clear()
+        if len(self._members) > self.capacity:
+            self._members.clear()
         try:
-            parts = members(from_wkb(data, self.region, known=self._valid))
+            payloads = member_payloads(data)
+            self._learn([b for b in dict.fromkeys(payloads) if b not in self._members])
         except PolygonSetError as exc:
             raise MessageError(f"polygon set rejected: {exc}") from None
-        parts = parts[~shapely.is_empty(parts)] if len(parts) else parts
-        return parts, summary_of(parts)
+        known = [self._members[b] for b in payloads]
+        known = [m for m in known if m is not None]
+        if not known:
+            none = np.empty(0, dtype=object)
+            return none, summary_of(none), np.empty(0, dtype=np.int64) if self.tiling else None
+        geoms, areas, counts, bounds, homes = zip(*known)
+        bounds = np.array(bounds)
+        area = float(np.array(areas).sum())
+        box = (float(bounds[:, 0].min()), float(bounds[:, 1].min()), float(bounds[:, 2].max()), float(bounds[:, 3].max()))
+        parts = np.empty(len(geoms), dtype=object)
+        parts[:] = geoms
+        return parts, (area, int(sum(counts)), box), np.array(homes, dtype=np.int64) if self.tiling else None
+
+    def _learn(self, payloads):
+        """Decode and validate members never seen before; keep each with its
+        summary (area, vertex count, bounds) and home tile. Empty ones map to None."""
+        if not payloads:
+            return
+        try:
+            with np.errstate(invalid="ignore"):         # NaN coordinates are rejected below
+                geoms = shapely.from_wkb(np.array(payloads, dtype=object))
+        except Exception as exc:  # shapely raises GEOSException or ValueError
+            raise PolygonSetError(f"undecodable WKB: {exc}") from None
+        empty = shapely.is_empty(geoms)
+        check_members(geoms[~empty], self.region)
+        bounds = shapely.bounds(geoms)
+        homes = self.tiling.homes(bounds) if self.tiling else np.full(len(geoms), -1)
+        areas, counts = shapely.area(geoms), vertex_counts(geoms)
+        for k, b in enumerate(payloads):
+            self._members[b] = None if empty[k] else (
+                geoms[k], float(areas[k]), int(counts[k]), tuple(bounds[k]), int(homes[k]))
 
 
 def polygon_set_from_msg(msg, region=None):
@@ -186,6 +229,9 @@ def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, toleranc
         if geom.is_empty:
             raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
         targets[int(t.target_id)] = geom
-    sets = [decoder.members(p) for p in m.unexplored_sets]
-    unexplored = TiledSets.from_members(tiling, sets, max_vertices=max_vertices, tolerance=tolerance)
+    tiled = [decoder.tiled_members(p) for p in m.unexplored_sets]
+    same_tiling = decoder.tiling == tiling
+    unexplored = TiledSets.from_members(tiling, [parts for parts, _ in tiled],
+                                        homes=[h for _, h in tiled] if same_tiling else None, normalized=True,
+                                        max_vertices=max_vertices, tolerance=tolerance)
     return Estimate(targets=targets, unexplored=unexplored)

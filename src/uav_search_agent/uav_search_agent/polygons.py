@@ -74,15 +74,13 @@ def to_wkb(geom):
     return shapely.to_wkb(geom, output_dimension=2, byte_order=1, flavor="iso")
 
 
-def from_wkb(data, bounds=None, known=None):
+def from_wkb(data, bounds=None):
     """Decode and validate a polygon set. Raises PolygonSetError with the reason.
 
     A set is a Polygon, a MultiPolygon, or a GeometryCollection of them (the
     tiled form: the set is the union of the members). Checks: size, WKB
     syntax, geometry types, finite coordinates, vertex count, validity of
-    every polygon, and (if given) that it lies inside ``bounds``. ``known`` (a
-    set the caller keeps) holds the canonical WKB of members validated before:
-    those are not checked again, and the newly validated ones are added.
+    every polygon, and (if given) that it lies inside ``bounds``.
     """
     data = bytes(data)
     if not data:
@@ -95,15 +93,66 @@ def from_wkb(data, bounds=None, known=None):
         raise PolygonSetError(f"undecodable WKB: {exc}") from None
     if not isinstance(geom, (Polygon, MultiPolygon, GeometryCollection)):
         raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, got {geom.geom_type}")
-    parts = members(geom)
-    if known is None:
-        check_members(parts, bounds)
-        return geom
-    keys = shapely.to_wkb(parts, output_dimension=2, byte_order=1, flavor="iso") if len(parts) else parts
-    new = np.array([k not in known for k in keys], dtype=bool)
-    check_members(parts[new], bounds)
-    known.update(keys[new])
+    check_members(members(geom), bounds)
     return geom
+
+
+def member_payloads(data):
+    """The WKB of each top-level member of a set, sliced from its payload without
+    decoding coordinates: a Polygon or MultiPolygon is its own one member, a
+    GeometryCollection lists its members. Raises PolygonSetError on a payload
+    that is truncated, too long, of another type or has trailing bytes."""
+    data = bytes(data)
+    if not data:
+        return []
+    if len(data) > MAX_WKB_BYTES:
+        raise PolygonSetError(f"payload of {len(data)} bytes exceeds {MAX_WKB_BYTES}")
+    kind, count, off = _header(data, 0)
+    if kind in (3, 6):
+        out, end = [data], _skip(data, 0, (3, 6))
+    elif kind == 7:
+        out, start = [], off
+        for _ in range(count):
+            end = _skip(data, start, (3, 6))
+            out.append(data[start:end])
+            start = end
+        end = start
+    else:
+        raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, WKB type {kind}")
+    if end != len(data):
+        raise PolygonSetError(f"undecodable WKB: {len(data) - end} trailing bytes")
+    return out
+
+
+def _u32(data, off, little):
+    if off + 4 > len(data):
+        raise PolygonSetError("undecodable WKB: truncated")
+    return int.from_bytes(data[off:off + 4], "little" if little else "big")
+
+
+def _header(data, off):
+    """(type, first count, offset after both) of the geometry at ``off``."""
+    if off >= len(data) or data[off] not in (0, 1):
+        raise PolygonSetError("undecodable WKB: bad byte-order mark")
+    little = data[off] == 1
+    return _u32(data, off + 1, little), _u32(data, off + 5, little), off + 9
+
+
+def _skip(data, off, kinds):
+    """Offset just past the Polygon or MultiPolygon at ``off`` (2D ISO WKB)."""
+    kind, count, off = _header(data, off)
+    if kind not in kinds:
+        raise PolygonSetError(f"expected polygonal members, WKB type {kind}")
+    if kind == 6:
+        for _ in range(count):
+            off = _skip(data, off, (3,))
+        return off
+    little = data[off - 9] == 1
+    for _ in range(count):                    # rings: a point count, then 16 bytes a point
+        off += 4 + 16 * _u32(data, off, little)
+        if off > len(data):
+            raise PolygonSetError("undecodable WKB: truncated")
+    return off
 
 
 def check_members(parts, bounds=None):
@@ -140,9 +189,15 @@ def summary_of(parts):
     parts = parts[~shapely.is_empty(parts)] if len(parts) else parts
     if not len(parts):
         return 0.0, 0, (0.0, 0.0, 0.0, 0.0)
-    polys = shapely.get_parts(parts)
-    n = int(shapely.get_num_coordinates(polys).sum() - (1 + shapely.get_num_interior_rings(polys)).sum())
+    n = int(vertex_counts(parts).sum())
     return float(shapely.area(parts).sum()), n, tuple(float(b) for b in shapely.total_bounds(parts))
+
+
+def vertex_counts(parts):
+    """Vertices of each member of ``parts`` (an object array), closing points excluded."""
+    polys, index = shapely.get_parts(parts, return_index=True)
+    per_poly = shapely.get_num_coordinates(polys) - 1 - shapely.get_num_interior_rings(polys)
+    return np.bincount(index, weights=per_poly, minlength=len(parts)).astype(np.int64)
 
 
 def encode_members(parts):

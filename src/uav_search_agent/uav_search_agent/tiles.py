@@ -191,26 +191,38 @@ class TiledSets:
         return cls.from_members(tiling, [members(g) for g in sets], **kw)
 
     @classmethod
-    def from_members(cls, tiling, sets, **kw):
+    def from_members(cls, tiling, sets, homes=None, normalized=False, **kw):
         """Tile sets given as arrays of members, one per l. A member lying in one
         tile (the tiled form) is kept bit for bit; any other polygon is cut
-        along the tiles it meets. Pieces landing in one tile are united."""
+        along the tiles it meets. Pieces landing in one tile are united.
+        ``homes``: per set, each member's home tile (Tiling.homes), if known.
+        ``normalized``: the members are taken to be in normal form already (a
+        sender's pieces), so only the pieces built here are normalised; a
+        member that is not costs fusion an intersection, never soundness."""
         pieces = np.full((len(sets), len(tiling)), EMPTY, dtype=object)
+        built = np.zeros(pieces.shape, dtype=bool)
         for l, parts in enumerate(sets):
             if not len(parts):
                 continue
-            homes = tiling.homes(shapely.bounds(parts))
+            home = tiling.homes(shapely.bounds(parts)) if homes is None or homes[l] is None else homes[l]
+            count = np.bincount(home[home >= 0], minlength=len(tiling))
+            alone = (home >= 0) & (count[np.maximum(home, 0)] == 1)
+            pieces[l, home[alone]] = parts[alone]
             buckets = {}
-            for g, home in zip(parts, homes):
-                if home >= 0:
-                    buckets.setdefault(int(home), []).append(g)
+            for g, h in zip(parts[~alone], home[~alone]):
+                if h >= 0:                   # shares its tile with other members
+                    buckets.setdefault(int(h), []).append(g)
                     continue
                 for t in tiling.overlapping(g.bounds):
                     piece = polygonal(g.intersection(tiling.boxes[t]))
                     if not piece.is_empty:
                         buckets.setdefault(int(t), []).append(piece)
             for t, ps in buckets.items():
+                if pieces[l, t] is not EMPTY:    # a member alone among the in-tile ones
+                    ps.append(pieces[l, t])
                 pieces[l, t] = ps[0] if len(ps) == 1 else polygonal(shapely.union_all(ps))
+                built[l, t] = True
         out = cls(tiling, pieces, **kw)
-        out.pieces[:] = shapely.normalize(out.pieces)
+        redo = built if normalized else np.ones(pieces.shape, dtype=bool)
+        out.pieces[redo] = shapely.normalize(out.pieces[redo])
         return out

@@ -78,7 +78,7 @@ class WorldNode(Node):
         self.steps = int(round(p["duration"] / self.period))
         self.ids = self.world.uav_ids
         self.tiling = Tiling(self.agent_params.estimator.region, self.agent_params.estimator.tile_size)
-        self.decoder = SetDecoder(self.agent_params.estimator.region)
+        self.decoder = SetDecoder(self.agent_params.estimator.region, self.tiling)
         self.cone_count = len(ConeGeometry().cones)
         self.records, self.rejections, self.missed_controls = [], {}, 0
         self.step_phases = []
