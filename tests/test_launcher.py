@@ -33,6 +33,9 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
             assert a[k] == b[k], (a["step"], k, a[k], b[k])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["invariant_violations"] == 0 and summary["rejections"] == {}
+    for kind in ("estimate", "plan"):      # the benchmark's relay figures are measured
+        lat = summary["relay_latency_ms"][kind]
+        assert 0 < lat["first_hop_median"] <= lat["median"] <= lat["p99"], lat
     for log in out.glob("*.log"):          # no timeouts, no rejections: every message on time
         assert "WARN" not in log.read_text(), log.read_text()
 

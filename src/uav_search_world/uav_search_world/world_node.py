@@ -83,6 +83,7 @@ class WorldNode(Node):
         self.records, self.rejections, self.missed_controls = [], {}, 0
         self.step_phases = []
         self.estimate_bytes = []
+        self.relay_latency = {}
         self.metrics_worker = ThreadPoolExecutor(max_workers=1)   # FIFO: records stay in step order
         self.lock = threading.Lock()
         self.controls, self.estimates, self.plans, self.links = {}, {}, {}, []
@@ -104,9 +105,9 @@ class WorldNode(Node):
             self.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: self.on_control(i, m), QOS)
             # the relay takes and forwards the serialized bytes: no conversion per receiver
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                     lambda raw, i=i: self.on_estimate(i, raw), QOS, raw=True)
+                                     lambda raw, info, i=i: self.on_estimate(i, raw, info), QOS, raw=True)
             self.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan",
-                                     lambda raw, i=i: self.on_plan(i, raw), QOS, raw=True)
+                                     lambda raw, info, i=i: self.on_plan(i, raw, info), QOS, raw=True)
         self.pub_graph = self.create_publisher(CommunicationGraph, "/world/communication_graph", QOS)
         self.pub_truth = self.create_publisher(GroundTruth, "/world/ground_truth", QOS)
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", QOS)
@@ -225,7 +226,14 @@ class WorldNode(Node):
             return None
         return [b if a == i else a for a, b, _ in self.links if i in (a, b)]
 
-    def on_estimate(self, i, raw):
+    def relayed(self, kind, info):
+        """Relay latency: from the sender's publish (DDS source timestamp) to the
+        copies handed to DDS for every receiver, and the first hop alone, in ms."""
+        now = time.time_ns()
+        self.relay_latency.setdefault(kind, []).append(
+            ((now - info["source_timestamp"]) / 1e6, (info["received_timestamp"] - info["source_timestamp"]) / 1e6))
+
+    def on_estimate(self, i, raw, info=None):
         """Relay UAV i's estimate (serialized) to its neighbours at this step (eq. 6).
         The relay checks who sent it and when; the receivers check the content
         themselves, and the world decodes it for the metrics off the critical path."""
@@ -240,12 +248,14 @@ class WorldNode(Node):
             return
         for r in receivers:
             self.pub_inbox_e[r].publish(raw)
+        if receivers and info:
+            self.relayed("estimate", info)
         self.mark(f"estimate_{i}")
         self.estimates[i] = m             # decoded for the metrics once the next step is under way
         if self.mode == "lockstep":
             self.tick()
 
-    def on_plan(self, i, raw):
+    def on_plan(self, i, raw, info=None):
         """Relay UAV i's plan (serialized) to its neighbours at this step, after checking it."""
         m = self._deserialize(raw, PlannedInputs, "plan", i)
         if m is None:
@@ -262,6 +272,8 @@ class WorldNode(Node):
             return self.reject("plan", f"UAV {i}: {exc}")
         for r in receivers:
             self.pub_inbox_p[r].publish(raw)
+        if receivers and info:
+            self.relayed("plan", info)
         if self.mode == "lockstep":
             self.tick()
 
@@ -318,6 +330,15 @@ class WorldNode(Node):
         return {"median": b[len(b) // 2], "max": b[-1],
                 "per_uav_per_second": round(sum(b) / len(self.ids) / sim, 1)}
 
+    def latency_figures(self):
+        """Median and p99 of the relay latency and of its first hop, per kind, ms."""
+        out = {}
+        for kind, samples in sorted(self.relay_latency.items()):
+            total, hop = (sorted(v) for v in zip(*samples))
+            out[kind] = {"median": round(total[len(total) // 2], 3), "p99": round(total[int(0.99 * (len(total) - 1))], 3),
+                         "first_hop_median": round(hop[len(hop) // 2], 3)}
+        return out
+
     def phase_medians(self):
         """Median over steps of when each event happened after the observations left, ms."""
         names = sorted({n for p in self.step_phases for n in p})
@@ -332,6 +353,7 @@ class WorldNode(Node):
         summary.update({"mode": self.mode, "missed_controls": self.missed_controls,
                         "step_timing_ms_median": self.phase_medians(),
                         "estimate_bytes": self.bytes_figures(),
+                        "relay_latency_ms": self.latency_figures(),
                         "rejections": dict(self.rejections), "failed": failed})
         out = self.p["output_dir"]
         if out:
