@@ -172,3 +172,57 @@ def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path):
         assert all(r["invariant_violations"] == 0 for r in g.world.records)
     finally:
         g.close()
+
+
+def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path):
+    """Markers in frame "map" while someone subscribes: one box per obstacle, one
+    footprint per UAV, each UAV's Xbar per cone and target sets; the watch node's
+    rows agree with what the agents shared and with the ground truth."""
+    import shapely
+    from rclpy.parameter import Parameter
+    from uav_search_tools.watch import WatchNode, render
+    from visualization_msgs.msg import Marker, MarkerArray
+    uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
+    path, scen = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1, 2], duration=4.0)
+    seen = {"world": [], 1: [], 2: []}
+    g.probe.create_subscription(MarkerArray, "/world/markers", seen["world"].append, 100)
+    for i in (1, 2):
+        g.probe.create_subscription(MarkerArray, f"/uav{i}/markers", seen[i].append, 100)
+    watch = WatchNode(context=ros_context, parameter_overrides=[Parameter("fleet", value=[1, 2]),
+                                                                Parameter("clear", value=False)])
+    g.ex.add_node(watch)
+    try:
+        g.run_to_end()
+        def at_last_step(arrays):         # markers of the last step (7, t = 3.5 s) are in
+            return arrays and arrays[-1].markers[0].header.stamp.sec == 3 and arrays[-1].markers[0].header.stamp.nanosec == 5e8
+
+        spin_until(g.ex, lambda: all(at_last_step(seen[k]) for k in seen) and watch.truth is not None
+                   and all(watch.latest.get(i) is not None and watch.latest[i].step == 7 for i in (1, 2)), 20)
+        last = [m for m in seen["world"][-1].markers if m.action == Marker.ADD]
+        assert all(m.header.frame_id == "map" for m in last)
+        boxes = [m for m in last if m.ns == "obstacles"]
+        assert len(boxes) == len(scen.obstacles) and all(m.type == Marker.CUBE for m in boxes)
+        assert sorted(m.id for m in last if m.ns == "footprints") == [1, 2]
+        est = g.agents[1].agent.estimator
+        mine = {m.ns: m for m in seen[1][-1].markers if m.action == Marker.ADD and m.ns.endswith(("_1", "_8"))}
+        for l, ns in ((0, "uav1/unexplored_1"), (7, "uav1/unexplored_8")):
+            union = shapely.union_all(est.unexplored.pieces[l])
+            rings = sum(len(p.interiors) + 1 for p in shapely.get_parts(union))
+            assert len(mine[ns].points) == 2 * (shapely.get_num_coordinates(union) - rings)
+        targets = sorted(m.id for m in seen[1][-1].markers if m.ns == "uav1/target_sets")
+        assert targets == sorted(est.targets)
+        rows = watch.rows()
+        for r in rows:
+            shared = watch.latest[r["uav"]]
+            assert r["step"] == 7 and r["violations"] == 0
+            assert r["area_per_cone"] == [s.area for s in shared.unexplored_sets]
+            assert r["targets"] == sorted(t.target_id for t in shared.targets)
+        assert np.allclose(np.mean([r["area_per_cone"] for r in rows], axis=0),
+                           g.world.records[-1]["unexplored_area_per_cone"])
+        edges = set(zip(g.graphs[-1].edge_a, g.graphs[-1].edge_b))
+        assert rows[0]["neighbours"] == ([2] if (1, 2) in edges else [])
+        assert len(render(rows, watch.metrics).splitlines()) == 4
+    finally:
+        watch.destroy_node()
+        g.close()

@@ -31,7 +31,7 @@ def flat_yaml(path, node):
 def test_agent_yaml_has_every_default():
     got = flat_yaml(os.path.join(ROOT, "uav_search_agent", "config", "agent.yaml"), "/**")
     want = flatten(AgentParams())
-    want.update({"uav_id": 1, "fleet": [1, 2, 3, 4], "wait_timeout": 5.0})
+    want.update({"uav_id": 1, "fleet": [1, 2, 3, 4], "wait_timeout": 5.0, "extra_subscribers": 0})
     assert got == want
 
 
@@ -41,7 +41,8 @@ def test_world_yaml_has_every_default():
     want.update({f"world.{k}": v for k, v in flatten(WorldParams()).items()})
     want.update({k: v for k, v in flatten(AgentParams()).items() if k.split(".")[0] in ("seeker", "dynamics", "estimator")})
     want.update({"seed": 1, "scenario_file": "", "duration": 600.0, "mode": "lockstep", "control_timeout": 5.0,
-                 "start_timeout": 60.0, "output_dir": "", "publish_truth": True})
+                 "start_timeout": 60.0, "output_dir": "", "publish_truth": True,
+                 "extra_subscribers": 0})
     assert got == want
 
 

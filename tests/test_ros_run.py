@@ -8,9 +8,11 @@ import pytest
 
 from helpers import spin_until
 
-NODES = [("uav_search_agent", "agent", "agent"), ("uav_search_world", "world", "world")]
+NODES = [("uav_search_agent", "agent", "agent"), ("uav_search_world", "world", "world"),
+         ("uav_search_tools", "record", "recorder"), ("uav_search_tools", "watch", "watch")]
 CLIS = [("uav_search_tools", "start"), ("uav_search_tools", "inprocess"), ("uav_search_tools", "benchmark"),
-        ("uav_search_tools", "verify"), ("uav_search_tools", "compare")]
+        ("uav_search_tools", "verify"), ("uav_search_tools", "compare"), ("uav_search_tools", "plot"),
+        ("uav_search_tools", "montecarlo")]
 
 
 def resolve(package, executable):
@@ -22,11 +24,11 @@ def resolve(package, executable):
 
 
 @pytest.mark.parametrize("package, executable, node_name", NODES)
-def test_node_executables_come_up_on_the_graph(ros_context, package, executable, node_name):
+def test_node_executables_come_up_on_the_graph(ros_context, tmp_path, package, executable, node_name):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     exe = resolve(package, executable)
-    proc = subprocess.Popen([exe, "--ros-args", "-p", "uav_id:=2", "-r", "__ns:=/uav2"],
+    proc = subprocess.Popen([exe, "--ros-args", "-p", "uav_id:=2", "-r", "__ns:=/uav2"], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     probe = rclpy.create_node("probe", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -57,3 +59,7 @@ def test_bad_parameter_is_refused_at_start_with_a_clear_message():
     r = subprocess.run([resolve("uav_search_world", "world"), "--ros-args", "-p", "mode:=sometimes"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "mode" in r.stderr
+    for exe, param, name in (("record", "storage:=floppy", "storage"), ("watch", "rate:=-1.0", "rate")):
+        r = subprocess.run([resolve("uav_search_tools", exe), "--ros-args", "-p", param],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and name in r.stderr, r.stderr

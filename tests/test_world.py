@@ -5,7 +5,7 @@ import numpy as np
 from uav_search_agent.dynamics import UavState
 from uav_search_agent.seeker import ConeGeometry, SeekerParams, reach
 from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
-from uav_search_world.visibility import detectable_cones, line_of_sight, shadow
+from uav_search_world.visibility import detectable_cones, ground_shadows, line_of_sight, shadow
 from uav_search_world.world import World, WorldParams
 
 BOX = np.array([[100.0, 100.0, 150.0, 150.0, 85.0]])
@@ -31,6 +31,24 @@ def test_shadow_contains_exactly_the_hidden_viewpoints():
     import shapely
     inside = shapely.contains_xy(sh, pts[:, 0], pts[:, 1])
     assert np.array_equal(hidden, inside)
+
+
+def test_ground_shadows_are_exactly_the_ground_hidden_from_the_uav():
+    """Random ground points: inside the shadow iff the line of sight is blocked
+    (points within 1 mm of the shadow's boundary are left out); a low box and a
+    box taller than the UAV."""
+    import shapely
+    boxes = np.array([[100, 100, 140, 130, 25.0], [200, 40, 215, 90, 60.0]])
+    rng = np.random.default_rng(0)
+    for uav in ([60.0, 80.0, 50.0], [230.0, 150.0, 40.0]):
+        hidden = ground_shadows(uav, boxes, (0, 0, 300, 300))
+        pts = rng.uniform(0, 300, (4000, 2))
+        keep = shapely.distance(hidden.boundary, shapely.points(pts)) > 1e-3
+        pts = pts[keep]
+        inside = shapely.contains_xy(hidden, pts[:, 0], pts[:, 1])
+        seen = line_of_sight(np.array(uav), np.column_stack([pts, np.zeros(len(pts))]), boxes)
+        assert np.array_equal(inside, ~seen)
+        assert 0 < inside.sum() < len(pts)
 
 
 def test_assumption_10_per_cone_next_to_a_wall():

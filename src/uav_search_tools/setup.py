@@ -13,6 +13,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        ("share/" + package_name + "/rviz", glob("rviz/*.rviz")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -26,5 +27,9 @@ setup(
         "benchmark = uav_search_tools.benchmark:main",
         "verify = uav_search_tools.verify:main",
         "compare = uav_search_tools.compare:main",
+        "plot = uav_search_tools.plot:main",
+        "montecarlo = uav_search_tools.montecarlo:main",
+        "record = uav_search_tools.recorder:main",
+        "watch = uav_search_tools.watch:main",
     ]},
 )

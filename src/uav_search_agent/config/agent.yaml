@@ -6,6 +6,7 @@
     uav_id: 1
     fleet: [1, 2, 3, 4]
     wait_timeout: 5.0
+    extra_subscribers: 0
     seeker: {depression: 1.1780972450961724, aperture_azimuth: 0.7853981633974483,
       aperture_elevation: 0.7853981633974483}
     dynamics: {period: 0.5, speed: 16.6, substeps: 5, yaw_rate_bound: 0.3, input_bound: 0.15}

@@ -7,6 +7,7 @@ Topics (relative to the node's namespace, /uav<id> by convention):
   pub outbox/estimate  uav_search_msgs/SharedEstimate  this UAV's atomic estimate
   pub outbox/plan      uav_search_msgs/PlannedInputs   this UAV's input sequence
   pub control          uav_search_msgs/ControlCommand  the first input, to the world
+  pub markers          visualization_msgs/MarkerArray  Xbar_{i,l} and target sets, while subscribed
 
 Per step k: observe -> publish estimate -> fuse the estimates of the
 neighbours named in the observation -> wait for the plans of lower-id
@@ -21,10 +22,13 @@ import time
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+import shapely
 
 from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
+from visualization_msgs.msg import MarkerArray
 
 from .agent import Agent, AgentParams
+from .markers import estimate_markers
 from .msg_conversions import (MessageError, SetDecoder, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
                               plan_from_msg, plan_msg, state_from_msg)
 from .params_io import build, flatten
@@ -48,11 +52,14 @@ class AgentNode(Node):
         uav_id = self.declare_parameter("uav_id", 1).value
         fleet = list(self.declare_parameter("fleet", [1, 2, 3, 4]).value)
         self.wait_timeout = float(self.declare_parameter("wait_timeout", 5.0).value)
+        self.extra_subscribers = self.declare_parameter("extra_subscribers", 0).value
         values = declare_flat(self, flatten(AgentParams()))
         if not isinstance(uav_id, int) or uav_id < 1:
             raise ValueError(f"uav_id must be an integer >= 1, got {uav_id!r}")
         if not (self.wait_timeout > 0):
             raise ValueError(f"wait_timeout must be > 0, got {self.wait_timeout!r}")
+        if not isinstance(self.extra_subscribers, int) or self.extra_subscribers < 0:
+            raise ValueError(f"extra_subscribers must be an integer >= 0, got {self.extra_subscribers!r}")
         params = build(AgentParams(), values)
         self.uav_id = uav_id
         self.agent = Agent(uav_id, params, fleet=fleet)
@@ -65,6 +72,7 @@ class AgentNode(Node):
         self.pub_estimate = self.create_publisher(SharedEstimate, prefix + "outbox/estimate", QOS)
         self.pub_plan = self.create_publisher(PlannedInputs, prefix + "outbox/plan", QOS)
         self.pub_control = self.create_publisher(ControlCommand, prefix + "control", QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", QOS)
         self.create_subscription(Observation, prefix + "observation", self.on_observation, QOS)
         self.create_subscription(SharedEstimate, prefix + "inbox/estimate", self.on_estimate, QOS)
         self.create_subscription(PlannedInputs, prefix + "inbox/plan", self.on_plan, QOS)
@@ -82,8 +90,10 @@ class AgentNode(Node):
 
     # --- callbacks ---------------------------------------------------------------
     def outputs_matched(self):
-        """True once the world subscribes to all three outputs (nothing published is lost)."""
-        return all(p.get_subscription_count() > 0 for p in (self.pub_estimate, self.pub_plan, self.pub_control))
+        """True once the world, and the ``extra_subscribers`` (a recorder), subscribe
+        to all three outputs: nothing published is lost."""
+        return all(p.get_subscription_count() >= 1 + self.extra_subscribers
+                   for p in (self.pub_estimate, self.pub_plan, self.pub_control))
 
     def on_observation(self, msg):
         if not self.outputs_matched():
@@ -182,8 +192,17 @@ class AgentNode(Node):
         self.pub_plan.publish(plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp))
         self.pub_control.publish(control_msg(self.uav_id, k, seq[0], self.stamp))
         self.planned = True
+        self.publish_markers()
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
         self.plans = {key: v for key, v in self.plans.items() if key[0] > k}
+
+    def publish_markers(self):
+        """This UAV's sets after fusion, for RViz, only while someone subscribes."""
+        if self.pub_markers.get_subscription_count() == 0:
+            return
+        est = self.agent.estimator
+        sets = [shapely.union_all(est.unexplored.pieces[l]) for l in range(len(est.unexplored))]
+        self.pub_markers.publish(estimate_markers(self.uav_id, sets, est.targets, self.stamp))
 
 
 def main(args=None):

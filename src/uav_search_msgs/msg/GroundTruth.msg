@@ -2,6 +2,7 @@
 # subscribe to this topic.
 std_msgs/Header header
 uint64 step
+float64[4] region                     # the search region X_T: min x, min y, max x, max y (m)
 Obstacle[] obstacles
 TargetTruth[] targets
 UavState[] uavs

@@ -18,11 +18,15 @@ def main(argv=None):
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
+    ap.add_argument("--sets-steps", type=int, nargs="+", default=None, metavar="K",
+                    help="write the sets at these steps only (implies --record-sets)")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     scenario = (Scenario.load(args.scenario_file) if args.scenario_file
                 else generate(args.seed, ScenarioParams(uav_count=args.uavs)))
     out = args.out or os.path.join("results", f"inprocess-seed{args.seed}")
-    _, summary, _ = run(scenario, MissionParams(duration=args.duration, planner=args.planner), out, args.record_sets)
+    record = args.record_sets or args.sets_steps is not None
+    _, summary, _ = run(scenario, MissionParams(duration=args.duration, planner=args.planner), out, record,
+                        sets_steps=set(args.sets_steps) if args.sets_steps else None)
     print(json.dumps(summary, indent=2))
     return 0
 

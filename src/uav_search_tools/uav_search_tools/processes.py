@@ -51,13 +51,20 @@ class ProcessGroup:
                                             start_new_session=True, preexec_fn=_die_with_parent)
         return self.procs[name]
 
-    def first_exit(self, poll=0.1):
-        """Block until a child exits; return (name, returncode)."""
+    def first_exit(self, poll=0.1, ignore=()):
+        """Block until a child (not in ``ignore``) exits; return (name, returncode)."""
         while True:
             for name, p in self.procs.items():
-                if p.poll() is not None:
+                if name not in ignore and p.poll() is not None:
                     return name, p.returncode
             time.sleep(poll)
+
+    def wait(self, name, timeout):
+        """Return code of child ``name`` once it exits, or None after ``timeout`` s."""
+        try:
+            return self.procs[name].wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
 
     def stop(self, grace=5.0):
         """SIGINT every child's session, then SIGKILL what is still alive."""

@@ -60,6 +60,7 @@ class Mission:
             agent.observe(obs.state, obs.detections)
             est_time[i] = time.perf_counter() - t0
         shared = {i: a.estimate() for i, a in self.agents.items()}
+        self.last_shared = shared                 # what each UAV shared at step k (tests, recordings)
         record = self.metrics(k, shared)
         for i, agent in self.agents.items():
             t0 = time.perf_counter()
@@ -83,7 +84,8 @@ class Mission:
         world node sees on the relay."""
         ids = sorted(shared)
         return step_metrics(k, self.period, [shared[i] for i in ids], ids, self.scenario.targets,
-                            self.params.check_invariant, [self.union_caches.setdefault(i, {}) for i in ids])
+                            self.params.check_invariant, [self.union_caches.setdefault(i, {}) for i in ids],
+                            dict(self.world.states))
 
     def sets_record(self, k):
         """Every UAV's sets after step k (after fusion), as WKB hex, for an independent checker."""
@@ -93,8 +95,10 @@ class Mission:
             for i, a in sorted(self.agents.items())}}
 
 
-def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None):
-    """Run a whole mission; returns (records, summary). Writes files if out_dir."""
+def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None):
+    """Run a whole mission; returns (records, summary, mission). Writes files if
+    out_dir; with record_sets, every UAV's sets at every step, or at the steps
+    in ``sets_steps``, to sets.jsonl."""
     mission = Mission(scenario, params)
     records, sets_file = [], None
     if out_dir:
@@ -106,7 +110,7 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
     try:
         for _ in range(mission.steps):
             records.append(mission.step())
-            if sets_file:
+            if sets_file and (sets_steps is None or records[-1]["step"] in sets_steps):
                 sets_file.write(json.dumps(mission.sets_record(records[-1]["step"])) + "\n")
             if progress:
                 progress(len(records), mission.steps)

@@ -4,7 +4,9 @@ Starts ``lib/uav_search_world/world`` and N ``lib/uav_search_agent/agent``
 processes with a ROS_DOMAIN_ID no other run holds, waits for the mission to
 end, stops every process (also on Ctrl-C or when a node dies), and leaves the
 results in the output directory: metrics.jsonl, summary.json, scenario.yaml
-and one log per node.
+and one log per node. With ``--record``, a recorder node writes every topic
+to a rosbag2 recording; the world and the agents wait for it before step 0,
+and the launcher waits for it to hold the last step before stopping.
 """
 import argparse
 import json
@@ -32,12 +34,43 @@ def parse_args(argv):
     ap.add_argument("--world-params", default=None, help="world node parameter YAML")
     ap.add_argument("--agent-params", default=None, help="agent node parameter YAML")
     ap.add_argument("--domain-id", type=int, default=None)
+    ap.add_argument("--record", nargs="?", const="", default=None, metavar="PATH",
+                    help="record every topic to a rosbag2 recording (default <out>/recording)")
+    ap.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="recording format")
     args = ap.parse_args(argv)
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
     if not args.duration > 0:
         ap.error("--duration must be > 0")
     return args
+
+
+def _wait_for_the_end(group, out):
+    """Exit code of the mission: the world's, once the recorder (if any) holds everything."""
+    name, rc = group.first_exit()
+    if name == "recorder" and rc == 0:          # it holds every step already
+        name, rc = group.first_exit(ignore=("recorder",))
+    if name != "world":
+        print(f"start: {name} exited with code {rc} before the mission ended; stopping "
+              f"(see {os.path.join(out, name + '.log')})", file=sys.stderr)
+        return 1
+    if rc != 0:
+        print(f"start: the world exited with code {rc} (see {os.path.join(out, 'world.log')})", file=sys.stderr)
+        return rc
+    if "recorder" in group.procs:
+        rc = group.wait("recorder", timeout=120.0)
+        if rc != 0:
+            print(f"start: the recorder did not complete ({'timed out' if rc is None else f'code {rc}'}; see "
+                  f"{os.path.join(out, 'recorder.log')})", file=sys.stderr)
+            return 1
+    return 0
+
+
+def _period(world_yaml):
+    """T of the world's parameter file (the recorder counts steps)."""
+    import yaml
+    with open(world_yaml) as f:
+        return float(yaml.safe_load(f)["world"]["ros__parameters"]["dynamics"]["period"])
 
 
 def _terminate(signum, frame):
@@ -66,23 +99,26 @@ def main(argv=None):
                       "-p", f"mode:={args.mode}", "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}"]
         if args.scenario_file:
             world_argv += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
-        group.start("world", world_argv, os.path.join(out, "world.log"))
-        agent_extra = []
+        extra = []
+        if args.record is not None:
+            bag = os.path.abspath(args.record or os.path.join(out, "recording"))
+            steps = int(round(args.duration / _period(world_yaml)))
+            group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args",
+                                     "-p", f"output:={bag}", "-p", f"storage:={args.storage}",
+                                     "-p", f"fleet:={fleet}", "-p", f"steps:={steps}"],
+                        os.path.join(out, "recorder.log"))
+            extra = ["-p", "extra_subscribers:=1"]
+        group.start("world", world_argv + extra, os.path.join(out, "world.log"))
+        agent_extra = list(extra)
         if args.scenario_file:      # the agents learn the region X_T from the scenario
             region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
-            agent_extra = ["-p", f"estimator.region:={region}"]
+            agent_extra += ["-p", f"estimator.region:={region}"]
         for i in fleet:
             group.start(f"uav{i}", [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", agent_yaml,
                                     "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
                                     *agent_extra, "-r", f"__ns:=/uav{i}"],
                         os.path.join(out, f"uav{i}.log"))
-        name, rc = group.first_exit()
-        code = rc if name == "world" else 1
-        if name != "world":
-            print(f"start: {name} exited with code {rc} before the mission ended; stopping "
-                  f"(see {os.path.join(out, name + '.log')})", file=sys.stderr)
-        elif rc != 0:
-            print(f"start: the world exited with code {rc} (see {os.path.join(out, 'world.log')})", file=sys.stderr)
+        code = _wait_for_the_end(group, out)
     except KeyboardInterrupt:
         print("start: interrupted; stopping every node", file=sys.stderr)
         code = 130

@@ -11,6 +11,7 @@ world:
     start_timeout: 60.0
     output_dir: ''
     publish_truth: true
+    extra_subscribers: 0
     scenario:
       region: [0.0, 0.0, 300.0, 300.0]
       altitude: 100.0

@@ -58,18 +58,23 @@ def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
     }
 
 
-def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None):
-    """The per-step record shared by the in-process runner and the world node."""
+def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None, states=None):
+    """The per-step record shared by the in-process runner and the world node.
+    ``states``: each UAV's state at step k, kept as [x, y, z, heading] for
+    the tracks of the map figure and the animation."""
     rec = {"step": k, "time": k * period}
     rec.update(fig5_metrics(estimates, caches))
     known = set()
     for e in estimates:
         known |= set(e.targets)
     rec["targets_detected"] = len(known & {t.target_id for t in targets})
+    rec["detected_target_ids"] = sorted(known & {t.target_id for t in targets})
     rec["targets_known_by_all"] = min(len(set(e.targets)) for e in estimates) if estimates else 0
     rec["invariant_violations"] = 0
     if check_invariant:
         rec["invariant_violations"] = sum(len(invariant_violations(i, e, targets)) for i, e in zip(ids, estimates))
+    if states is not None:
+        rec["uav_states"] = {str(i): [s.x, s.y, s.z, s.heading] for i, s in sorted(states.items())}
     return rec
 
 

@@ -61,6 +61,30 @@ def shadow(target_xy, box_row, altitude, radius):
     return shapely.convex_hull(shapely.MultiPoint(pts))
 
 
+def ground_shadows(position, boxes, region=None):
+    """The ground hidden from a viewpoint by the boxes (Fig. 4, darker gray).
+
+    A ground point is hidden iff its segment to ``position`` (x, y, z) crosses a
+    box; for a convex box that set is the convex hull of the box's footprint
+    and of its top corners projected from ``position`` onto the ground. Boxes
+    as tall as the viewpoint or taller hide an unbounded set: the projection is
+    then taken far enough to cover ``region``. Returns one (Multi)Polygon.
+    """
+    p = np.asarray(position, dtype=float)
+    far = 1e6 if region is None else 10.0 * max(region[2] - region[0], region[3] - region[1])
+    hulls = []
+    for x0, y0, x1, y1, h in np.asarray(boxes, dtype=float).reshape(-1, 5):
+        foot = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        d = foot - p[:2]
+        if h < p[2]:
+            top = p[:2] + d * (p[2] / (p[2] - h))
+        else:                        # the rays over the top corners never come down
+            top = p[:2] + d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9) * far
+        hulls.append(shapely.convex_hull(shapely.MultiPoint(np.vstack([foot, top]))))
+    out = shapely.union_all(hulls) if hulls else Polygon()
+    return out.intersection(shapely.box(*region)) if region is not None else out
+
+
 def viewing_disk(center, radius, sides=64):
     """A polygon containing the disk (circumscribed regular polygon)."""
     r = radius / math.cos(math.pi / sides)

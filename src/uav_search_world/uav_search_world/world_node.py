@@ -6,6 +6,7 @@ Topics (absolute):
   sub /uav<i>/outbox/estimate   uav_search_msgs/SharedEstimate relayed to in-range UAVs'
   sub /uav<i>/outbox/plan       uav_search_msgs/PlannedInputs   /uav<j>/inbox/... (eq. 6)
   pub /world/communication_graph, /world/ground_truth, /world/metrics, /clock
+  pub /world/markers            visualization_msgs/MarkerArray obstacles, targets, UAVs, footprints (RViz)
 
 Modes: ``lockstep`` advances step k when every UAV has sent its estimate, plan
 and control for k (or after ``control_timeout`` s, warning with the late UAVs'
@@ -32,6 +33,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
+from uav_search_agent.markers import world_markers
 from uav_search_agent.msg_conversions import (MessageError, SetDecoder, estimate_from_msg, observation_msg,
                                               plan_from_msg, state_msg)
 from uav_search_agent.params_io import build, flatten
@@ -40,6 +42,7 @@ from uav_search_agent.seeker import ConeGeometry
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, Observation,
                                  Obstacle, PlannedInputs, SharedEstimate, TargetTruth)
+from visualization_msgs.msg import MarkerArray
 
 from .scenario import Scenario, ScenarioParams, generate
 from .truth import step_metrics, summarize
@@ -54,12 +57,15 @@ class WorldNode(Node):
         super().__init__("world", **kwargs)
         p = {n: self.declare_parameter(n, d).value for n, d in (
             ("seed", 1), ("scenario_file", ""), ("duration", 600.0), ("mode", "lockstep"),
-            ("control_timeout", 5.0), ("start_timeout", 60.0), ("output_dir", ""), ("publish_truth", True))}
+            ("control_timeout", 5.0), ("start_timeout", 60.0), ("output_dir", ""), ("publish_truth", True),
+            ("extra_subscribers", 0))}
         scen_vals = {n: self.declare_parameter("scenario." + n, d).value
                      for n, d in flatten(ScenarioParams()).items()}
         world_vals = {n: self.declare_parameter("world." + n, d).value for n, d in flatten(WorldParams()).items()}
         agent_vals = {n: self.declare_parameter(n, d).value for n, d in flatten(AgentParams()).items()
                       if n.split(".")[0] in ("seeker", "dynamics", "estimator")}
+        if not isinstance(p["extra_subscribers"], int) or p["extra_subscribers"] < 0:
+            raise ValueError(f"extra_subscribers must be an integer >= 0, got {p['extra_subscribers']!r}")
         if p["mode"] not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {p['mode']!r}")
         for name in ("duration", "control_timeout", "start_timeout"):
@@ -112,6 +118,7 @@ class WorldNode(Node):
         self.pub_truth = self.create_publisher(GroundTruth, "/world/ground_truth", QOS)
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, "/world/markers", QOS)
 
     def reject(self, kind, reason):
         with self.lock:                  # also called from the metrics thread
@@ -120,9 +127,16 @@ class WorldNode(Node):
 
     # --- start-up: every agent on the graph ----------------------------------------
     def agents_ready(self):
+        """Every agent on the graph, and every subscriber expected on every topic
+        (``extra_subscribers``: e.g. 1 for a recorder, which must miss nothing)."""
+        extra = self.p["extra_subscribers"]
+        monitors = [self.pub_graph, self.pub_truth, self.pub_metrics, self.pub_clock] if extra else []
+        if any(p.get_subscription_count() < extra for p in monitors):
+            return False
         for i in self.ids:
-            if (self.pub_obs[i].get_subscription_count() < 1 or self.pub_inbox_e[i].get_subscription_count() < 1
-                    or self.pub_inbox_p[i].get_subscription_count() < 1
+            if (self.pub_obs[i].get_subscription_count() < 1 + extra
+                    or self.pub_inbox_e[i].get_subscription_count() < 1 + extra
+                    or self.pub_inbox_p[i].get_subscription_count() < 1 + extra
                     or self.count_publishers(f"/uav{i}/control") < 1
                     or self.count_publishers(f"/uav{i}/outbox/estimate") < 1
                     or self.count_publishers(f"/uav{i}/outbox/plan") < 1):
@@ -167,9 +181,15 @@ class WorldNode(Node):
         self.t_step = time.monotonic()
         self.phase = {}
         self.deadline = time.monotonic() + self.p["control_timeout"]
+        footprints = {}
         for i in self.ids:
             obs = w.observe(i)
-            self.pub_obs[i].publish(observation_msg(obs, nb[i], footprint_polygon(obs), self.wparams.noise_bound, stamp))
+            footprints[i] = footprint_polygon(obs)
+            self.pub_obs[i].publish(observation_msg(obs, nb[i], footprints[i], self.wparams.noise_bound, stamp))
+        if self.pub_markers.get_subscription_count() > 0:          # RViz, only while someone looks
+            self.pub_markers.publish(world_markers(
+                self.scenario.obstacles, [(t.target_id, t.x, t.y) for t in self.scenario.targets],
+                dict(w.states), footprints, stamp))
 
     def mark(self, name):
         """Wall time since the step's observations left, for the step-timing figures."""
@@ -181,12 +201,12 @@ class WorldNode(Node):
         k = self.world.step_index
         self.mark("all_in")
         self.step_phases.append(self.phase)
-        estimates = self.estimates
+        estimates, states = self.estimates, dict(self.world.states)
         self.world.advance({i: u for i, u in self.controls.items()})
         last = self.world.step_index >= self.steps
         if not last:
             self.begin_step()
-        self.metrics_worker.submit(self.publish_metrics, k, estimates)
+        self.metrics_worker.submit(self.publish_metrics, k, estimates, states)
         if last:
             self.finish()
 
@@ -285,7 +305,7 @@ class WorldNode(Node):
         self.pub_graph.publish(g)
 
     def publish_truth(self, k, stamp):
-        m = GroundTruth(step=k)
+        m = GroundTruth(step=k, region=[float(v) for v in self.scenario.params.region])
         m.header.stamp, m.header.frame_id = stamp, "map"
         for row in self.scenario.obstacles:
             m.obstacles.append(Obstacle(footprint=[float(v) for v in row[:4]], height=float(row[4])))
@@ -296,7 +316,7 @@ class WorldNode(Node):
         m.uavs = [state_msg(i, k, self.world.states[i], stamp) for i in self.ids]
         self.pub_truth.publish(m)
 
-    def publish_metrics(self, k, messages):
+    def publish_metrics(self, k, messages, states):
         """Fig. 5 metrics from the estimates relayed at step k (pre-fusion, as the runner).
         Runs on the metrics worker thread, one step after another."""
         decoded = {}
@@ -309,7 +329,7 @@ class WorldNode(Node):
         if not ids:
             return
         rec = step_metrics(k, self.period, [decoded[i] for i in ids], ids, self.scenario.targets,
-                           True, [self.union_caches[i] for i in ids])
+                           True, [self.union_caches[i] for i in ids], states)
         self.records.append(rec)
         m = MissionMetrics(step=k, time=rec["time"], unexplored_area=rec["unexplored_area"],
                            unexplored_area_per_cone=rec["unexplored_area_per_cone"],

@@ -1,0 +1,110 @@
+"""``watch``: a live monitor of a running mission, refreshed in the terminal.
+
+Per UAV: the step of its last shared estimate, the area left per cone
+(phi(Xbar_{i,l}), from the PolygonSet summaries), the targets it lists, its
+neighbours (communication graph) and the invariant violations of that estimate
+against the ground truth; under the table, the world's Fig. 5 metrics.
+Parameters: ``fleet`` (UAV ids), ``rate`` (refreshes per second, wall time),
+``check_invariant`` (decode the latest estimates at each refresh), ``tile_size``
+(the agents' estimator.tile_size), ``clear`` (redraw in place with ANSI codes).
+"""
+import sys
+from types import SimpleNamespace
+
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from uav_search_agent.msg_conversions import MessageError, SetDecoder, estimate_from_msg
+from uav_search_agent.ros_main import run
+from uav_search_agent.tiles import Tiling
+from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, SharedEstimate
+from uav_search_world.truth import invariant_violations
+
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+
+
+def render(rows, metrics=None):
+    """The table as text: one row per UAV (dicts from WatchNode.rows)."""
+    lines = [f"{'UAV':>3} {'step':>5}  {'area left per cone (m^2)':<56} {'targets':<22} {'nbrs':<8} viol."]
+    for r in rows:
+        cones = " ".join(f"{a / 1000:5.1f}k" for a in r["area_per_cone"]) if r["area_per_cone"] else "-"
+        viol = "-" if r["violations"] is None else str(r["violations"])
+        lines.append(f"{r['uav']:>3} {r['step'] if r['step'] is not None else '-':>5}  {cones:<56} "
+                     f"{','.join(map(str, r['targets'])) or '-':<22} {','.join(map(str, r['neighbours'])) or '-':<8} "
+                     f"{viol}")
+    if metrics is not None:
+        lines.append(f"world step {metrics.step} (t = {metrics.time:g} s): phi(Xbar) {metrics.unexplored_area:.0f} m^2, "
+                     f"phi(X) {metrics.target_set_area:.0f} m^2, {metrics.targets_detected} targets detected, "
+                     f"{metrics.invariant_violations} invariant violations")
+    return "\n".join(lines)
+
+
+class WatchNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("watch", **kwargs)
+        p = {n: self.declare_parameter(n, d).value for n, d in (
+            ("fleet", [1, 2, 3, 4]), ("rate", 2.0), ("check_invariant", True), ("tile_size", 50.0),
+            ("clear", True))}
+        if not isinstance(p["rate"], float) or not p["rate"] > 0:
+            raise ValueError(f"rate must be a number > 0, got {p['rate']!r}")
+        if not p["fleet"] or any(not isinstance(i, int) or i < 1 for i in p["fleet"]):
+            raise ValueError(f"fleet must be a list of UAV ids >= 1, got {p['fleet']!r}")
+        self.p, self.fleet = p, list(p["fleet"])
+        self.latest, self.neighbours, self.truth, self.metrics = {}, {}, None, None
+        self.decoder = self.tiling = None
+        for i in self.fleet:
+            self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
+                                     lambda m, i=i: self.latest.__setitem__(i, m), QOS)
+        self.create_subscription(CommunicationGraph, "/world/communication_graph", self.on_graph, QOS)
+        self.create_subscription(GroundTruth, "/world/ground_truth", self.on_truth, QOS)
+        self.create_subscription(MissionMetrics, "/world/metrics", lambda m: setattr(self, "metrics", m), QOS)
+        self.timer = self.create_timer(1.0 / p["rate"], self.refresh)
+
+    def on_graph(self, g):
+        nb = {i: [] for i in g.uav_ids}
+        for a, b in zip(g.edge_a, g.edge_b):
+            nb.setdefault(a, []).append(b)
+            nb.setdefault(b, []).append(a)
+        self.neighbours = {i: sorted(v) for i, v in nb.items()}
+
+    def on_truth(self, m):
+        if self.tiling is None:
+            region = tuple(float(v) for v in m.region)
+            self.tiling, self.decoder = Tiling(region, self.p["tile_size"]), SetDecoder(region)
+        self.truth = [SimpleNamespace(target_id=int(t.target_id), x=t.position.x, y=t.position.y,
+                                      detectable_cones=list(t.detectable_cones)) for t in m.targets]
+
+    def violations(self, uav, m):
+        """Invariant violations of UAV ``uav``'s estimate ``m``, None if unknown."""
+        if not self.p["check_invariant"] or self.truth is None:
+            return None
+        try:
+            est = estimate_from_msg(m, self.tiling, len(m.unexplored_sets), self.decoder)
+        except MessageError as exc:
+            self.get_logger().warning(f"UAV {uav}: estimate not decodable: {exc}")
+            return None
+        return len(invariant_violations(uav, est, self.truth))
+
+    def rows(self):
+        out = []
+        for i in self.fleet:
+            m = self.latest.get(i)
+            out.append({"uav": i, "step": int(m.step) if m else None,
+                        "area_per_cone": [float(s.area) for s in m.unexplored_sets] if m else [],
+                        "targets": sorted(int(t.target_id) for t in m.targets) if m else [],
+                        "neighbours": self.neighbours.get(i, []),
+                        "violations": self.violations(i, m) if m else None})
+        return out
+
+    def refresh(self):
+        text = render(self.rows(), self.metrics)
+        sys.stdout.write(("\x1b[H\x1b[2J" if self.p["clear"] else "") + text + "\n")
+        sys.stdout.flush()
+
+
+def main(args=None):
+    return run(WatchNode, "uav_search_tools", args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

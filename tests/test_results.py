@@ -1,0 +1,174 @@
+"""What people look at: Fig. 4 and Fig. 5 from short missions (their content,
+not only the files), the animation, the Monte Carlo command killed and
+resumed, and rosbag2 recordings of a multi-process mission read back."""
+import json
+import os
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+import shapely
+
+from test_ros_run import resolve
+
+DURATION = 10.0      # s, 20 steps
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """An in-process mission with the sets of step 15 recorded."""
+    from uav_search_tools.runner import MissionParams, paper_scenario, run
+    out = tmp_path_factory.mktemp("run")
+    records, _, mission = run(paper_scenario(3), MissionParams(duration=DURATION), str(out), True, sets_steps={15})
+    return str(out), records, mission
+
+
+def test_map_figure_draws_the_mission(short_run, tmp_path):
+    from uav_search_tools import figures
+    from uav_search_tools.mission_data import load
+    from uav_search_world.visibility import ground_shadows
+    out, records, mission = short_run
+    data = load(out)
+    fig, content = figures.map_figure(data, uav=2, step=15)
+    left, right = fig.axes
+    obstacles = [p for p in left.patches if (p.get_gid() or "").startswith("obstacle")]
+    assert len(obstacles) == len(mission.scenario.obstacles) == 7
+    for p, row in zip(obstacles, mission.scenario.obstacles):
+        assert p.get_xy() == pytest.approx((row[0], row[1])) and p.get_width() == pytest.approx(row[2] - row[0])
+    for i in mission.world.uav_ids:           # each track is the UAV's states up to step 15
+        want = np.array([r["uav_states"][str(i)][:2] for r in records[:16]])
+        line = next(l for l in left.lines if l.get_gid() == f"track{i}")
+        assert np.allclose(np.column_stack(line.get_data()), want)
+    pos = records[15]["uav_states"]["2"][:3]
+    assert content["occluded_area"] == pytest.approx(ground_shadows(pos, data.obstacles, data.region).area)
+    filled = [l for l in left.lines if l.get_marker() == "o" and l.get_markerfacecolor() != "none"]
+    assert len(filled) == len(set(records[15]["detected_target_ids"])) > 0
+    xbar = shapely.union_all(data.sets[15][2]["unexplored"])
+    assert content["unexplored_area"] == pytest.approx(xbar.area)
+    assert 0 < sum(g.area for g in data.sets[15][2]["unexplored"]) < 8 * 90000     # some ground seen
+    assert {p.get_gid() for p in right.patches} >= {"unexplored"} | {f"target_set{j}" for j in content["target_sets"]}
+    png, svg = figures.save(fig, str(tmp_path / "map"))
+    assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+    assert all(f'id="obstacle{k}"' in open(svg).read() for k in range(7))
+
+
+def test_curves_are_the_mean_and_rms_of_the_runs_metrics(short_run):
+    from uav_search_tools import figures
+    from uav_search_tools.runner import MissionParams, paper_scenario, run
+    _, a, _ = short_run
+    b, _, _ = run(paper_scenario(4), MissionParams(duration=DURATION))
+    c, _, _ = run(paper_scenario(3), MissionParams(duration=DURATION, planner="lawnmower"))
+    fig, data = figures.curves_figure([a, b], [c])
+    for key in ("unexplored_area", "unexplored_area_low_cones", "unexplored_area_high_cones", "target_set_area"):
+        va, vb = np.array([r[key] for r in a]), np.array([r[key] for r in b])
+        got = data["SM-MPC"][key]
+        assert np.allclose(got["mean"], (va + vb) / 2) and np.allclose(got["rms"], np.abs(va - vb) / 2)
+        assert np.allclose(got["time"], [r["time"] for r in a])
+        assert np.allclose(data["lawnmower"][key]["mean"], [r[key] for r in c])
+        line = next(l for l in fig.axes[0].lines if l.get_gid() == f"SM-MPC:{key}")
+        assert np.allclose(line.get_ydata(), got["mean"])
+    assert len(fig.axes) == 2
+
+
+def test_animation_has_one_frame_per_chosen_step(short_run, tmp_path):
+    from PIL import Image
+    from uav_search_tools.animation import animate
+    from uav_search_tools.mission_data import load
+    steps = animate(load(short_run[0]), tmp_path / "m.gif", every=5)
+    assert steps == [0, 5, 10, 15]
+    with Image.open(tmp_path / "m.gif") as gif:
+        assert gif.n_frames == 4
+
+
+def _montecarlo(out, **popen):
+    return subprocess.Popen([resolve("uav_search_tools", "montecarlo"), "--runs", "3", "--duration", "4",
+                             "--jobs", "2", "--out", str(out)], start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+
+
+def test_montecarlo_killed_and_resumed_gives_the_uninterrupted_summary(tmp_path):
+    whole = _montecarlo(tmp_path / "whole")
+    _, err = whole.communicate(timeout=300)
+    assert whole.returncode == 0 and "6/6 runs" in err and "ETA" in err, err
+    cut = _montecarlo(tmp_path / "cut")
+    seen = ""
+    while "runs  elapsed" not in seen:          # the progress line: a first run is published
+        ch = cut.stderr.read(1)
+        assert ch, "the Monte Carlo stopped before its first run: " + seen
+        seen += ch
+    os.killpg(cut.pid, signal.SIGKILL)          # the command and its workers, mid-run
+    cut.wait()
+    finished_before = len(glob_summaries(tmp_path / "cut"))
+    assert finished_before < 6, "the Monte Carlo ended before it could be killed"
+    resumed = _montecarlo(tmp_path / "cut")
+    out, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    assert f"{6 - finished_before} to do, {finished_before} done before" in out
+    a = json.loads((tmp_path / "whole" / "summary.json").read_text())
+    b = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert a["results"] == b["results"] and a["results"]["mpc"]["runs"] == 3
+    for p in sorted((tmp_path / "whole" / "runs").glob("*/*/metrics.jsonl")):
+        assert p.read_text() == (tmp_path / "cut" / p.relative_to(tmp_path / "whole")).read_text()
+    assert (tmp_path / "cut" / "curves.png").stat().st_size > 0 and "| mpc | 3 |" in out
+
+
+def glob_summaries(out):
+    return list((out / "runs").glob("*/seed*/summary.json")) if (out / "runs").exists() else []
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
+    from rclpy.serialization import deserialize_message
+    from uav_search_agent.msg_conversions import SetDecoder, estimate_from_msg
+    from uav_search_msgs.msg import SharedEstimate
+    from uav_search_tools import recording
+    from uav_search_tools.mission_data import load, read_jsonl
+    from uav_search_tools.runner import Mission, MissionParams, paper_scenario
+    out = tmp_path / "m"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--seed", "2", "--duration", "6", "--out", str(out),
+                        "--record", "--storage", storage], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr + r.stdout
+    bag, steps, fleet = str(out / "recording"), 12, [1, 2, 3, 4]
+    counts = recording.topic_counts(bag)
+    edges = [list(zip(g.edge_a, g.edge_b)) for g in _graphs(bag)]
+    assert len(edges) == steps
+    want = recording.expected_counts(fleet, steps, recording.graph_degrees(edges))
+    assert {t: counts[t] for t in want} == want
+    assert all(counts[f"/uav{i}/observation"] == steps for i in fleet)     # one per step per publisher
+    # the world's metrics as recorded are the metrics it wrote
+    data = load(bag, {7})
+    written = read_jsonl(out / "metrics.jsonl")
+    assert [r["unexplored_area"] for r in data.records] == [r["unexplored_area"] for r in written]
+    assert [r["uav_states"] for r in data.records] == [r["uav_states"] for r in written]
+    # UAV 3's estimate of step 7 decodes to the sets it held: those of the same mission in-process
+    mission = Mission(paper_scenario(2), MissionParams(duration=6.0))
+    for _ in range(8):
+        mission.step()
+    held = mission.last_shared[3]
+    raw = next(raw for topic, _, _, raw in recording.read_messages(bag, {"/uav3/outbox/estimate"})
+               if deserialize_message(raw, SharedEstimate).step == 7)
+    tiling = held.unexplored.tiling
+    got = estimate_from_msg(deserialize_message(raw, SharedEstimate), tiling, 8, SetDecoder(tiling.region))
+    assert np.all(shapely.equals_exact(got.unexplored.pieces, held.unexplored.pieces, 0.0))
+    assert sorted(got.targets) == sorted(held.targets)
+    assert all(got.targets[j].equals_exact(held.targets[j], 0.0) for j in held.targets)
+    assert data.sets[7][3]["unexplored"][0].equals(shapely.union_all(held.unexplored.pieces[0]))
+
+
+def _graphs(bag):
+    from rclpy.serialization import deserialize_message
+    from uav_search_msgs.msg import CommunicationGraph
+    from uav_search_tools import recording
+    return [deserialize_message(raw, CommunicationGraph)
+            for _, _, _, raw in recording.read_messages(bag, {"/world/communication_graph"})]
+
+
+def test_plot_commands_read_a_results_directory(short_run, tmp_path):
+    out = short_run[0]
+    for argv in (["map", "--from", out, "--step", "15", "--out", str(tmp_path / "map")],
+                 ["curves", "--from", out, "--out", str(tmp_path / "curves")],
+                 ["animation", "--from", out, "--every", "10", "--out", str(tmp_path / "m.gif")]):
+        r = subprocess.run([resolve("uav_search_tools", "plot"), *argv], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+    assert all((tmp_path / f).stat().st_size > 0 for f in ("map.png", "map.svg", "curves.png", "curves.svg", "m.gif"))
