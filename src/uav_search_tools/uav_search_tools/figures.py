@@ -95,8 +95,8 @@ def map_figure(data, uav=1, step=None):
     if right_sets is not None:
         xbar = shapely.union_all(right_sets["unexplored"])
         _add(right, xbar, "unexplored", facecolor="gold", edgecolor="darkgoldenrod", lw=0.5, alpha=0.8)
-        for j, g in sorted(right_sets["targets"].items()):
-            _add(right, g, f"target_set{j}", facecolor="limegreen", edgecolor="darkgreen", lw=0.8)
+        for j, g in sorted(right_sets["targets"].items()):      # a few m wide: a thick edge shows them
+            _add(right, g, f"target_set{j}", facecolor="limegreen", edgecolor="darkgreen", lw=2.0)
         content["unexplored_area"] = xbar.area
         content["target_sets"] = sorted(right_sets["targets"])
     for tid, x, y in data.targets:
@@ -108,7 +108,8 @@ def map_figure(data, uav=1, step=None):
 
 
 def _period(data):
-    r = [x for x in data.records[:2]]
+    """T from the records' times (0.5 s, the paper's, for a one-step mission)."""
+    r = data.records[:2]
     return (r[1]["time"] - r[0]["time"]) if len(r) == 2 else 0.5
 
 

@@ -86,11 +86,16 @@ def _stats(values):
             "max": round(max(values), 3)}
 
 
+def _read_json(path):
+    with open(path) as f:
+        return json.load(f)
+
+
 def summarize_runs(out, seeds, planners):
     """What the runs show (deterministic) and what they cost (wall time)."""
     results, compute = {}, {}
     for planner in planners:
-        sums = [json.load(open(os.path.join(run_dir(out, planner, s), "summary.json"))) for s in seeds]
+        sums = [_read_json(os.path.join(run_dir(out, planner, s), "summary.json")) for s in seeds]
         results[planner] = {
             "runs": len(sums),
             "all_targets_detected_runs": sum(1 for s in sums if s["time_all_detected"] is not None),
@@ -116,7 +121,7 @@ def table(summary, duration):
     return "\n".join(rows) + "\n"
 
 
-def figures(out, seeds, planners, duration):
+def figures(out, seeds, planners):
     from . import figures as fig_mod
     from .mission_data import load_results
     runs = {p: [read_jsonl(os.path.join(run_dir(out, p, s), "metrics.jsonl")) for s in seeds] for p in planners}
@@ -149,7 +154,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     seeds = list(range(args.first_seed, args.first_seed + args.runs))
     planners = PLANNERS[:1] if args.no_baseline else PLANNERS
-    steps = int(round(args.duration / 0.5))
+    steps = int(round(args.duration / MissionParams().agent.dynamics.period))
     map_steps = {MAP_STEP if MAP_STEP < steps else steps - 1}
     todo = pending(args.out, seeds, planners)
     total = len(seeds) * len(planners)
@@ -170,7 +175,7 @@ def main(argv=None):
         f.write(table(summary, args.duration))
     print(table(summary, args.duration), end="")
     if not args.no_figures:
-        print("montecarlo: figures " + ", ".join(figures(args.out, seeds, planners, args.duration)))
+        print("montecarlo: figures " + ", ".join(figures(args.out, seeds, planners)))
     return 0
 
 
