@@ -94,17 +94,22 @@ def test_union_area_cache_gives_the_uncached_value():
     assert sets.union_area() == pytest.approx(expected, rel=1e-9)
 
 
-def test_set_decoder_gives_back_the_pieces_sent_with_and_without_its_caches():
-    """The receivers' decoder (member cache, home tiles, a tiny capacity that
-    forces evictions) rebuilds exactly the sender's pieces, step after step."""
+def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
+    """The sender's encoder gives the uncached bytes; the receivers' decoder (member
+    cache, home tiles, a tiny capacity that forces evictions) rebuilds exactly the
+    sender's pieces, step after step."""
     from uav_search_agent.estimator import Estimate
-    from uav_search_agent.msg_conversions import SetDecoder, estimate_from_msg, estimate_msg
+    from uav_search_agent.msg_conversions import SetDecoder, SetEncoder, estimate_from_msg, estimate_msg, tiled_set_msg
     tiling = Tiling(REGION, 50.0)
+    encoder = SetEncoder()
     cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)
+    twins = TiledSets.from_sets(tiling, [carved(8, 10)] * 2)       # equal pieces, distinct objects
+    assert encoder.messages(twins.pieces) == [tiled_set_msg(row) for row in twins.pieces]
     sets = TiledSets.from_sets(tiling, [carved(8, 10), carved(9, 10)])
     for k, cut in enumerate([box(10, 10, 70, 90), Polygon([(120, 30), (260, 80), (150, 210)]), box(0, 0, 300, 20)]):
         sets.subtract([cut, None])
         msg = estimate_msg(1, k, Estimate(targets={3: box(5, 5, 9, 9)}, unexplored=sets))
+        assert estimate_msg(1, k, Estimate(targets={3: box(5, 5, 9, 9)}, unexplored=sets), encoder=encoder) == msg
         for decoder in (cached, tiny, SetDecoder(REGION)):
             back = estimate_from_msg(msg, tiling, 2, decoder)
             assert np.all(shapely.equals_exact(back.unexplored.pieces, sets.pieces, 0.0))

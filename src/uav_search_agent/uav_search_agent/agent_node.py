@@ -29,8 +29,8 @@ from visualization_msgs.msg import MarkerArray
 
 from .agent import Agent, AgentParams
 from .markers import estimate_markers
-from .msg_conversions import (MessageError, SetDecoder, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
-                              plan_from_msg, plan_msg, state_from_msg)
+from .msg_conversions import (MessageError, SetDecoder, SetEncoder, control_msg, detections_from_msg,
+                              estimate_from_msg, estimate_msg, plan_from_msg, plan_msg, state_from_msg)
 from .params_io import build, flatten
 from .ros_main import run
 
@@ -64,6 +64,7 @@ class AgentNode(Node):
         self.uav_id = uav_id
         self.agent = Agent(uav_id, params, fleet=fleet)
         self.decoder = SetDecoder(params.estimator.region, self.agent.estimator.tiling)
+        self.encoder = SetEncoder()
         self.rejections = Counter()
         self.step = None
         self.held_observation = None
@@ -115,7 +116,8 @@ class AgentNode(Node):
         self.step, self.neighbours, self.stamp = int(msg.step), neighbours, msg.header.stamp
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
-        self.pub_estimate.publish(estimate_msg(self.uav_id, self.step, self.agent.estimate(), msg.header.stamp))
+        self.pub_estimate.publish(estimate_msg(self.uav_id, self.step, self.agent.estimate(), msg.header.stamp,
+                                               self.encoder))
         self.deadline = time.monotonic() + self.wait_timeout
         self.progress()
 

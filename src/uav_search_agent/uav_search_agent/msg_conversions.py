@@ -44,6 +44,43 @@ def tiled_set_msg(pieces):
     return PolygonSet(wkb=array.array("B", encode_members(pieces)), area=area, vertex_count=n, bounds=list(bounds))
 
 
+class SetEncoder:
+    """Encodes tiled sets as tiled_set_msg does, byte for byte, remembering each
+    piece's WKB and summary by identity: pieces are immutable and most do not
+    change from one step to the next. Only the pieces of the last call are kept."""
+
+    def __init__(self):
+        self._pieces = {}
+
+    def messages(self, pieces):
+        """One PolygonSet per row of the (L, T) object array ``pieces``."""
+        rows = [row[~shapely.is_empty(row)] for row in pieces]
+        known = {}
+        for g in (g for row in rows for g in row):
+            e = self._pieces.get(id(g))
+            if e is not None and e[0] is g:
+                known[id(g)] = e
+        new = list({id(g): g for row in rows for g in row if id(g) not in known}.values())  # by identity
+        if new:
+            geoms = np.array(new, dtype=object)
+            wkbs = shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")
+            areas, counts, bounds = shapely.area(geoms), vertex_counts(geoms), shapely.bounds(geoms)
+            for k, g in enumerate(new):
+                known[id(g)] = (g, wkbs[k], areas[k], int(counts[k]), bounds[k])
+        self._pieces = known
+        return [self._message([known[id(g)] for g in row]) for row in rows]
+
+    @staticmethod
+    def _message(entries):
+        if not entries:
+            return PolygonSet(wkb=array.array("B"), area=0.0, vertex_count=0, bounds=[0.0] * 4)
+        _, wkbs, areas, counts, bounds = zip(*entries)
+        b = np.array(bounds)
+        data = b"\x01" + (7).to_bytes(4, "little") + len(entries).to_bytes(4, "little") + b"".join(wkbs)
+        return PolygonSet(wkb=array.array("B", data), area=float(np.array(areas).sum()), vertex_count=sum(counts),
+                          bounds=[float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max())])
+
+
 class SetDecoder:
     """Decodes PolygonSets, validating each distinct payload once.
 
@@ -204,11 +241,13 @@ def detections_from_msg(m):
 
 
 # --- the atomic estimate ------------------------------------------------------------
-def estimate_msg(sender_id, step, estimate, stamp=None):
+def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
+    """The atomic SharedEstimate; ``encoder`` (a SetEncoder the caller keeps) saves re-encoding pieces."""
     m = SharedEstimate(sender_id=int(sender_id), step=int(step))
     for j, geom in sorted(estimate.targets.items()):
         m.targets.append(TargetEstimate(target_id=int(j), set=polygon_set_msg(geom)))
-    m.unexplored_sets = [tiled_set_msg(row) for row in estimate.unexplored.pieces]
+    m.unexplored_sets = (encoder.messages(estimate.unexplored.pieces) if encoder is not None
+                         else [tiled_set_msg(row) for row in estimate.unexplored.pieces])
     m.header.frame_id = "map"
     if stamp is not None:
         m.header.stamp = stamp
