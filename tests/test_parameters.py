@@ -46,6 +46,25 @@ def test_world_yaml_has_every_default():
     assert got == want
 
 
+@pytest.mark.parametrize("yaml_file, node", [("record.yaml", "recorder"), ("watch.yaml", "watch")])
+def test_tool_node_yaml_has_every_declared_default(ros_context, tmp_path, yaml_file, node):
+    from rclpy.parameter import Parameter
+    from uav_search_tools.recorder import RecorderNode
+    from uav_search_tools.watch import WatchNode
+    got = flat_yaml(os.path.join(ROOT, "uav_search_tools", "config", yaml_file), node)
+    if node == "recorder":
+        n = RecorderNode(context=ros_context, parameter_overrides=[Parameter("output", value=str(tmp_path / "bag"))])
+        got["output"] = str(tmp_path / "bag")
+    else:
+        n = WatchNode(context=ros_context)
+    try:
+        builtin = {"use_sim_time", "start_type_description_service"}       # every rclpy node has these
+        declared = {name: p.value for name, p in n.get_parameters_by_prefix("").items() if name not in builtin}
+        assert declared == got
+    finally:
+        n.destroy_node()
+
+
 @pytest.mark.parametrize("name, value, message", [
     ("mpc.alpha1", float("nan"), "mpc.alpha1"),
     ("dynamics.period", -0.5, "dynamics.period"),

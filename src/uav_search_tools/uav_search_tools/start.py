@@ -103,8 +103,9 @@ def main(argv=None):
         if args.record is not None:
             bag = os.path.abspath(args.record or os.path.join(out, "recording"))
             steps = int(round(args.duration / _period(world_yaml)))
+            record_yaml = os.path.join(get_package_share_directory("uav_search_tools"), "config", "record.yaml")
             group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args",
-                                     "-p", f"output:={bag}", "-p", f"storage:={args.storage}",
+                                     "--params-file", record_yaml, "-p", f"output:={bag}", "-p", f"storage:={args.storage}",
                                      "-p", f"fleet:={fleet}", "-p", f"steps:={steps}"],
                         os.path.join(out, "recorder.log"))
             extra = ["-p", "extra_subscribers:=1"]
