@@ -180,7 +180,7 @@ def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path):
     rows agree with what the agents shared and with the ground truth."""
     import shapely
     from rclpy.parameter import Parameter
-    from uav_search_tools.watch import WatchNode, render
+    from uav_search_tools.watch_node import WatchNode, render
     from visualization_msgs.msg import Marker, MarkerArray
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
     path, scen = make_scenario(tmp_path, uavs)

@@ -49,8 +49,8 @@ def test_world_yaml_has_every_default():
 @pytest.mark.parametrize("yaml_file, node", [("record.yaml", "recorder"), ("watch.yaml", "watch")])
 def test_tool_node_yaml_has_every_declared_default(ros_context, tmp_path, yaml_file, node):
     from rclpy.parameter import Parameter
-    from uav_search_tools.recorder import RecorderNode
-    from uav_search_tools.watch import WatchNode
+    from uav_search_tools.recorder_node import RecorderNode
+    from uav_search_tools.watch_node import WatchNode
     got = flat_yaml(os.path.join(ROOT, "uav_search_tools", "config", yaml_file), node)
     if node == "recorder":
         n = RecorderNode(context=ros_context, parameter_overrides=[Parameter("output", value=str(tmp_path / "bag"))])

@@ -29,7 +29,7 @@ setup(
         "compare = uav_search_tools.compare:main",
         "plot = uav_search_tools.plot:main",
         "montecarlo = uav_search_tools.montecarlo:main",
-        "record = uav_search_tools.recorder:main",
-        "watch = uav_search_tools.watch:main",
+        "record = uav_search_tools.recorder_node:main",
+        "watch = uav_search_tools.watch_node:main",
     ]},
 )

@@ -44,6 +44,8 @@ def parse_args(argv):
     a.add_argument("--every", type=int, default=10, help="one frame every N steps")
     a.add_argument("--fps", type=int, default=8)
     a.add_argument("--out", default=None, help="default <source>/mission.gif")
+    for p in (m, c):
+        p.add_argument("--formats", nargs="+", choices=("png", "svg", "pdf"), default=["png", "svg"])
     return ap.parse_args(argv)
 
 
@@ -59,13 +61,13 @@ def main(argv=None):
     if args.figure == "map":
         data = load(args.source, {args.step} if args.step is not None else "last")
         fig, content = figures.map_figure(data, args.uav, args.step)
-        paths = figures.save(fig, args.out or _default(args.source, "map"))
+        paths = figures.save(fig, args.out or _default(args.source, "map"), args.formats)
         print(f"plot: map of UAV {args.uav} at step {content['step']}: {', '.join(paths)}")
     elif args.figure == "curves":
         runs = [r for s in args.source for r in run_records(s)]
         baseline = [r for s in args.baseline for r in run_records(s, "lawnmower")] if args.baseline else None
         fig, _ = figures.curves_figure(runs, baseline)
-        paths = figures.save(fig, args.out or _default(args.source[0], "curves"))
+        paths = figures.save(fig, args.out or _default(args.source[0], "curves"), args.formats)
         print(f"plot: curves over {len(runs)} run(s): {', '.join(paths)}")
     else:
         from .animation import animate
