@@ -15,7 +15,8 @@ missing control is replaced by the previous input and counted. In both modes
 step 0 waits for every UAV (start-up: their publishers are still matching).
 
 The metrics of step k (decoding every estimate, the invariant on ground truth)
-are computed on a worker thread while step k + 1 runs.
+are computed on a worker thread while step k + 1 runs, once the estimates of
+step k + 1 are relayed.
 """
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
@@ -94,6 +95,7 @@ class WorldNode(Node):
         self.lock = threading.Lock()
         self.controls, self.estimates, self.plans, self.links = {}, {}, {}, []
         self.union_caches = {i: {} for i in self.ids}
+        self.pending_metrics = None
         self.started = self.finished = self.failed = False
         self.t_first_step = None
         self.t_start = time.monotonic()
@@ -201,14 +203,21 @@ class WorldNode(Node):
         k = self.world.step_index
         self.mark("all_in")
         self.step_phases.append(self.phase)
-        estimates, states = self.estimates, dict(self.world.states)
+        self.submit_metrics()                  # the step before, if not yet
+        self.pending_metrics = (k, self.estimates, dict(self.world.states))
         self.world.advance({i: u for i, u in self.controls.items()})
         last = self.world.step_index >= self.steps
         if not last:
             self.begin_step()
-        self.metrics_worker.submit(self.publish_metrics, k, estimates, states)
         if last:
             self.finish()
+
+    def submit_metrics(self):
+        """Hand the last step's metrics to the worker thread. Called once this
+        step's estimates are relayed, so that it does not compete with the relay."""
+        if self.pending_metrics is not None:
+            self.metrics_worker.submit(self.publish_metrics, *self.pending_metrics)
+            self.pending_metrics = None
 
     def sim_time(self, k):
         t = k * self.period
@@ -272,6 +281,8 @@ class WorldNode(Node):
             self.relayed("estimate", info)
         self.mark(f"estimate_{i}")
         self.estimates[i] = m             # decoded for the metrics once the next step is under way
+        if len(self.estimates) == len(self.ids):
+            self.submit_metrics()
         if self.mode == "lockstep":
             self.tick()
 
@@ -366,6 +377,7 @@ class WorldNode(Node):
             len([p for p in self.step_phases if n in p]) // 2], 2) for n in names}
 
     def finish(self, failed=False):
+        self.submit_metrics()
         self.metrics_worker.shutdown(wait=True)       # every step's metrics are in
         self.finished, self.failed = True, failed
         wall = time.monotonic() - (self.t_first_step or self.t_start)
