@@ -28,6 +28,7 @@ import threading
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -401,9 +402,12 @@ class WorldNode(Node):
 
 
 def spin_until_finished(node, executor):
-    """Spin until the mission ends; exit code 1 if it failed."""
+    """Spin until the mission ends, and until every subscriber (a recorder) has
+    acknowledged the last messages; exit code 1 if the mission failed."""
     while rclpy.ok() and not node.finished:
         executor.spin_once(timeout_sec=0.1)
+    for pub in node.publishers:
+        pub.wait_for_all_acked(Duration(seconds=2.0))
     return 1 if node.failed else 0
 
 
