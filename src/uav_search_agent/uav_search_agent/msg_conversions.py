@@ -9,8 +9,8 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_msgs.msg import (ControlCommand, Detection, Observation, PlannedInputs, PolygonSet,
-                                 SharedEstimate, TargetEstimate, UavState as UavStateMsg)
+from uav_search_msgs.msg import (ControlCommand, Detection, MissionMetrics, Observation, PlannedInputs,
+                                 PolygonSet, SharedEstimate, TargetEstimate, UavState as UavStateMsg)
 
 from .dynamics import UavState
 from .estimator import Estimate
@@ -274,3 +274,28 @@ def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, toleranc
                                         homes=[h for _, h in tiled] if same_tiling else None, normalized=True,
                                         max_vertices=max_vertices, tolerance=tolerance)
     return Estimate(targets=targets, unexplored=unexplored)
+
+
+# --- Fig. 5 metrics ------------------------------------------------------------------
+METRIC_FIELDS = {"time": float, "unexplored_area": float, "unexplored_area_per_cone": list,
+                 "unexplored_area_low_cones": float, "unexplored_area_high_cones": float,
+                 "target_set_area": float, "uncertainty": float, "targets_detected": int,
+                 "invariant_violations": int}
+
+
+def metrics_msg(rec, stamp=None):
+    """MissionMetrics of a per-step record (truth.step_metrics)."""
+    m = MissionMetrics(step=int(rec["step"]), **{name: rec[name] for name in METRIC_FIELDS})
+    m.header.frame_id = "map"
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m
+
+
+def metrics_from_msg(m):
+    """The per-step record's metric fields of a MissionMetrics (rclpy's or rosbags')."""
+    rec = {"step": int(m.step)}
+    for name, kind in METRIC_FIELDS.items():
+        v = getattr(m, name)
+        rec[name] = [float(x) for x in v] if kind is list else kind(v)
+    return rec

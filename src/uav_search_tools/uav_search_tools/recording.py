@@ -104,7 +104,7 @@ def load_recording(path, sets_steps=None):
     truth, metrics and tracks per step, and each UAV's shared estimate (decoded
     at the steps in ``sets_steps`` or where it is true if it is a function, at
     the last step for "last", or at every step for None) as its sets."""
-    from uav_search_agent.msg_conversions import MessageError, SetDecoder
+    from uav_search_agent.msg_conversions import MessageError, SetDecoder, metrics_from_msg
     store = typestore()
     truth, metrics, estimates = {}, {}, {}
     for topic, msgtype, _, raw in read_messages(path):
@@ -123,14 +123,13 @@ def load_recording(path, sets_steps=None):
     decoder = SetDecoder(region)
     records, sets = [], {}
     for k in sorted(metrics):
-        rec = _metrics_record(metrics[k])
+        rec = metrics_from_msg(metrics[k])
         if k in truth:
             rec["uav_states"] = {str(u.uav_id): [u.position.x, u.position.y, u.position.z, u.heading]
                                  for u in truth[k].uavs}
         records.append(rec)
     if sets_steps == "last":
         sets_steps = {max(metrics)} if metrics else set()
-    known = set()
     truth_ids = {int(t.target_id) for t in first.targets}
     detected_at = {}
     for i, raws in sorted(estimates.items()):
@@ -145,6 +144,7 @@ def load_recording(path, sets_steps=None):
                         "unexplored": [decoder.geometry(p) for p in m.unexplored_sets]}
                 except MessageError:
                     continue
+    known = set()                     # a UAV never drops a target from its list
     for rec in records:
         known |= detected_at.get(rec["step"], set())
         rec["detected_target_ids"] = sorted(known & truth_ids)
@@ -152,11 +152,3 @@ def load_recording(path, sets_steps=None):
     targets = [(int(t.target_id), float(t.position.x), float(t.position.y)) for t in first.targets]
     return MissionData(region=region, obstacles=obstacles, targets=targets, records=records, sets=sets, source=path)
 
-
-def _metrics_record(m):
-    return {"step": int(m.step), "time": float(m.time), "unexplored_area": float(m.unexplored_area),
-            "unexplored_area_per_cone": [float(v) for v in m.unexplored_area_per_cone],
-            "unexplored_area_low_cones": float(m.unexplored_area_low_cones),
-            "unexplored_area_high_cones": float(m.unexplored_area_high_cones),
-            "target_set_area": float(m.target_set_area), "uncertainty": float(m.uncertainty),
-            "targets_detected": int(m.targets_detected), "invariant_violations": int(m.invariant_violations)}

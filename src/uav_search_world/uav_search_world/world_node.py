@@ -36,8 +36,8 @@ from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
 from uav_search_agent.markers import world_markers
-from uav_search_agent.msg_conversions import (MessageError, SetDecoder, estimate_from_msg, observation_msg,
-                                              plan_from_msg, state_msg)
+from uav_search_agent.msg_conversions import (MessageError, SetDecoder, estimate_from_msg, metrics_msg,
+                                              observation_msg, plan_from_msg, state_msg)
 from uav_search_agent.params_io import build, flatten
 from uav_search_agent.ros_main import run
 from uav_search_agent.seeker import ConeGeometry
@@ -343,15 +343,7 @@ class WorldNode(Node):
         rec = step_metrics(k, self.period, [decoded[i] for i in ids], ids, self.scenario.targets,
                            True, [self.union_caches[i] for i in ids], states)
         self.records.append(rec)
-        m = MissionMetrics(step=k, time=rec["time"], unexplored_area=rec["unexplored_area"],
-                           unexplored_area_per_cone=rec["unexplored_area_per_cone"],
-                           unexplored_area_low_cones=rec["unexplored_area_low_cones"],
-                           unexplored_area_high_cones=rec["unexplored_area_high_cones"],
-                           target_set_area=rec["target_set_area"], uncertainty=rec["uncertainty"],
-                           targets_detected=rec["targets_detected"],
-                           invariant_violations=rec["invariant_violations"])
-        m.header.stamp, m.header.frame_id = self.sim_time(k), "map"
-        self.pub_metrics.publish(m)
+        self.pub_metrics.publish(metrics_msg(rec, self.sim_time(k)))
 
     def bytes_figures(self):
         """Sizes of the serialized estimates the relay received."""
