@@ -19,12 +19,12 @@ MSG_TYPES = ["PolygonSet", "UavState", "ControlCommand", "PlannedInputs", "Detec
 def sample(name):
     """A message of each type with non-default content."""
     from uav_search_agent.dynamics import UavState
-    from uav_search_agent import msg_conversions as mc
+    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
     import uav_search_msgs.msg as m
     s = UavState(10.5, -3.25, 100.0, heading=0.7, yaw_rate=0.1, yaw_rate_derivative=-0.05)
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
     if name == "PolygonSet":
-        return mc.polygon_set_msg(poly)
+        return mcodec.polygon_set_msg(poly)
     if name == "UavState":
         return mc.state_msg(3, 42, s)
     if name == "ControlCommand":
@@ -37,9 +37,10 @@ def sample(name):
         from uav_search_world.world import Observation
         import numpy as np
         o = Observation(3, 42, s, np.zeros((4, 2)), {7: (1.5, 2.5)})
-        return mc.observation_msg(o, [1, 4], box(0, 0, 5, 5), (5.0, 5.0))
+        from uav_search_world.ros_messages import observation_msg
+        return observation_msg(o, [1, 4], box(0, 0, 5, 5), (5.0, 5.0))
     if name == "TargetEstimate":
-        return m.TargetEstimate(target_id=9, set=mc.polygon_set_msg(poly))
+        return m.TargetEstimate(target_id=9, set=mcodec.polygon_set_msg(poly))
     if name == "SharedEstimate":
         from uav_search_agent.estimator import Estimate
         from uav_search_agent.tiles import TiledSets, Tiling
@@ -98,9 +99,9 @@ def _with_nan():
 
 
 def test_polygon_set_round_trip_through_the_encoding():
-    from uav_search_agent import msg_conversions as mc
+    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
-    back = mc.polygon_set_from_msg(sample("PolygonSet"), (0, 0, 300, 300))
+    back = mcodec.polygon_set_from_msg(sample("PolygonSet"), (0, 0, 300, 300))
     assert back.equals_exact(poly, 0.0)
     msg = sample("PolygonSet")
     assert msg.area == pytest.approx(250.0) and msg.vertex_count == 8 and list(msg.bounds) == [0, 0, 30, 35]
@@ -121,11 +122,11 @@ def test_polygon_set_round_trip_through_the_encoding():
 ])
 def test_malformed_polygon_payload_is_rejected(corrupt, reason):
     """Through the decoder every receiver uses (the tiled form: a collection of members)."""
-    from uav_search_agent import msg_conversions as mc
+    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
     msg = sample("PolygonSet")
     corrupt(msg)
-    with pytest.raises(mc.MessageError, match=reason):
-        mc.polygon_set_from_msg(msg, (0, 0, 300, 300))
+    with pytest.raises(mcodec.MessageError, match=reason):
+        mcodec.polygon_set_from_msg(msg, (0, 0, 300, 300))
 
 
 def test_interfaces_are_in_the_ament_index_and_import_by_name():

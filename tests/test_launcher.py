@@ -33,6 +33,9 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
             assert a[k] == b[k], (a["step"], k, a[k], b[k])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["invariant_violations"] == 0 and summary["rejections"] == {}
+    assert summary["status"] == "completed" and summary["failed"] is False
+    assert "mission completed (ok)" in r.stdout and "invariant violations: 0" in r.stdout       # the human summary
+    assert (out / "map.png").exists() and (out / "curves.png").exists()
     for kind in ("estimate", "plan"):      # the benchmark's relay figures are measured
         lat = summary["relay_latency_ms"][kind]
         assert 0 < lat["first_hop_median"] <= lat["median"] <= lat["p99"], lat
@@ -45,11 +48,11 @@ def _start(out, **popen):
                             start_new_session=True, **popen)
 
 
-def _children_once_up(out, p):
-    """PIDs of this launcher's nodes (world and agents), once the world is up."""
-    log = out / "world.log"
+def _children_once_up(out, p, steps=3):
+    """PIDs of this launcher's nodes (world and agents), once ``steps`` steps are on disk."""
+    metrics = out / "metrics.jsonl"
     deadline = time.monotonic() + 120
-    while not (log.exists() and "world: seed" in log.read_text()):
+    while not (metrics.exists() and len(metrics.read_text().splitlines()) >= steps):
         assert time.monotonic() < deadline and p.poll() is None
         time.sleep(0.2)
     kids = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
@@ -72,12 +75,27 @@ def _wait_gone(pids, timeout=30):
         time.sleep(0.2)
 
 
-def test_interrupt_stops_every_process(tmp_path):
-    p = _start(tmp_path / "int", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    kids = _children_once_up(tmp_path / "int", p)
+def _interrupted_results(out):
+    summary = json.loads((out / "summary.json").read_text())
+    records = read_jsonl(out / "metrics.jsonl")
+    assert summary["status"] == "interrupted" and summary["failed"] is True
+    assert summary["steps"] == len(records) >= 3 and [r["step"] for r in records] == list(range(len(records)))
+    for log in out.glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.read_text()
+    return summary
+
+
+def test_interrupt_twice_stops_every_process_and_keeps_the_results(tmp_path):
+    out = tmp_path / "int"
+    p = _start(out, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(out, p)
     os.killpg(p.pid, signal.SIGINT)
-    assert p.wait(timeout=60) == 130
+    os.killpg(p.pid, signal.SIGINT)                       # an impatient user
+    stdout, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "Traceback" not in err
     _wait_gone(kids, timeout=1)
+    _interrupted_results(out)
+    assert "mission interrupted (FAILED)" in stdout
 
 
 def test_a_crashed_node_stops_the_mission(tmp_path):
@@ -88,6 +106,7 @@ def test_a_crashed_node_stops_the_mission(tmp_path):
     _, err = p.communicate(timeout=60)
     assert p.returncode == 1 and "uav3 exited" in err
     _wait_gone(kids, timeout=1)
+    _interrupted_results(tmp_path / "crash")
 
 
 def test_a_killed_launcher_takes_its_nodes_along(tmp_path):

@@ -97,7 +97,7 @@ def test_range_gating_fusion_order_and_invariant(ros_context, tmp_path):
         d = np.abs(a1.unexplored.areas() - a2.unexplored.areas()).max()
         assert a1.unexplored.areas().sum() < 8 * 90000
         assert d < 0.05 * 90000
-        assert all(n.rejections == {} for n in g.agents.values()) and g.world.rejections == {}
+        assert all(n.rejections.counts == {} for n in g.agents.values()) and g.world.rejections.counts == {}
     finally:
         g.close()
 
@@ -114,20 +114,22 @@ def bad_estimates(good):
         out.append((reason, m))
 
     variant("own id", lambda m: setattr(m, "sender_id", 1))
-    variant("not a neighbour", lambda m: setattr(m, "sender_id", 7))
-    variant("step", lambda m: setattr(m, "step", m.step + 5))
-    variant("undecodable", lambda m: setattr(m.unexplored_sets[0], "wkb", array.array("B", b"\x01\x03garbage")))
+    variant("not in the fleet", lambda m: setattr(m, "sender_id", 7))
+    variant("for step", lambda m: setattr(m, "step", m.step + 5))
+    variant("WKB type", lambda m: setattr(m.unexplored_sets[0], "wkb", array.array("B", b"\x01\x03garbage")))
     variant("disagree", lambda m: setattr(m.unexplored_sets[1], "area", float("nan")))
-    variant("unexplored sets", lambda m: setattr(m, "unexplored_sets", m.unexplored_sets[:3]))
+    variant("unexplored sets, expected 8", lambda m: setattr(m, "unexplored_sets", m.unexplored_sets[:3]))
     variant("outside the region", lambda m: setattr(m.unexplored_sets[2], "wkb",
                                                      array.array("B", __import__("shapely").to_wkb(box(-500, 0, 10, 10)))))
     variant("exceeds", lambda m: setattr(m.unexplored_sets[2], "wkb", array.array("B", b"\x01" * (2 << 20))))
     return out
 
 
-def test_bad_input_is_rejected_and_changes_nothing(ros_context, tmp_path):
+def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepted(ros_context, tmp_path):
+    import copy
     import shapely
-    from uav_search_agent import msg_conversions as mc
+    from uav_search_agent import ros_messages as mc
+    from uav_search_msgs.msg import ControlCommand, Detection
     uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
     path, _ = make_scenario(tmp_path, uavs)
     g = Graph(ros_context, path, [1, 2], duration=6.0)
@@ -136,18 +138,34 @@ def test_bad_input_is_rejected_and_changes_nothing(ros_context, tmp_path):
         spin_until(g.ex, lambda: agent.step is not None and agent.planned and agent.step >= 2)
         good = mc.estimate_msg(2, agent.step, g.agents[2].agent.estimate())
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
-        cases = bad_estimates(good)
-        for reason, m in cases:
+        for reason, m in bad_estimates(good):
+            n = sum(agent.rejections.counts.values())
             agent.on_estimate(m)
-        plan = mc.plan_msg(2, agent.step, g.agents[2].agent.state, [float("nan"), 0.0])
-        agent.on_plan(plan)
-        huge = mc.plan_msg(2, agent.step, g.agents[2].agent.state, [0.0] * 100)
-        agent.on_plan(huge)
-        assert agent.rejections["estimate"] == len(cases)
-        assert agent.rejections["plan"] == 2
+            assert sum(agent.rejections.counts.values()) == n + 1 and agent.rejections.last[0] == "estimate"
+            assert reason in agent.rejections.last[1], (reason, agent.rejections.last)
+        for reason, inputs in (("non-finite input", [float("nan"), 0.0]), ("exceed", [0.0] * 100)):
+            agent.on_plan(mc.plan_msg(0, agent.step, g.agents[2].agent.state, inputs))
+            assert agent.rejections.last[0] == "plan" and reason in agent.rejections.last[1]
+        obs = copy.deepcopy(g.agents[1].last_observation)
+        obs.step = agent.step + 1
+        obs.detections = [Detection(target_id=3, measurement=[100.0, 100.0], box=[94.0, 94.0, 106.0, 106.0])]  # [w] = 6 m
+        agent.on_observation(obs)
+        assert agent.rejections.last[0] == "observation" and "noise bound" in agent.rejections.last[1]
         after = agent.agent.estimator
         assert np.all(shapely.equals_exact(after.unexplored.pieces, before[0], 0.0))
-        assert after.targets.keys() == before[1].keys()
+        assert after.targets.keys() == before[1].keys() and agent.step == obs.step - 1
+        # a good message is then accepted: no rejection, and it is kept for fusion
+        n = sum(agent.rejections.counts.values())
+        agent.estimates.pop((agent.step, 2), None)
+        agent.on_estimate(good)
+        assert sum(agent.rejections.counts.values()) == n and agent.estimates[(agent.step, 2)] is not None
+        # the world: spoofed, stale and non-finite controls, each for its reason
+        w = g.world
+        for reason, m in (("uav_id is 2", ControlCommand(uav_id=2, step=w.world.step_index, input=0.0)),
+                          ("world at step", ControlCommand(uav_id=1, step=w.world.step_index + 3, input=0.0)),
+                          ("non-finite", ControlCommand(uav_id=1, step=w.world.step_index, input=float("inf")))):
+            w.on_control(1, m)
+            assert w.rejections.last[0] == "control" and reason in w.rejections.last[1], reason
         # the mission goes on to the end, with the invariant intact
         g.run_to_end()
         assert len(g.world.records) == 12
@@ -162,13 +180,13 @@ def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path):
     path, _ = make_scenario(tmp_path, uavs)
     g = Graph(ros_context, path, [1, 2], duration=3.0, mode="realtime")
     try:
-        spin_until(g.ex, lambda: g.world.started)
+        spin_until(g.ex, lambda: g.world.loop.started)
         t0 = time.monotonic()
         g.run_to_end()
         elapsed = time.monotonic() - t0
         assert len(g.world.records) == 6
         assert elapsed >= 5 * 0.5 - 0.1            # steps 1..5 each wait for their period
-        assert g.world.missed_controls == 0
+        assert g.world.loop.missed_controls == 0
         assert all(r["invariant_violations"] == 0 for r in g.world.records)
     finally:
         g.close()

@@ -1,21 +1,24 @@
-"""Parameter files: every default is written down and agrees with the dataclasses;
-bad values are refused with the parameter's name."""
+"""Parameters: the one parameter file writes down exactly what every node
+declares (read from the nodes, not copied here); every parameter has a
+descriptor (description, range, read-only); bad values are refused by name,
+and run-time changes are refused with a reason."""
 import os
 
 import pytest
 import yaml
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.params_io import build, flatten
-from uav_search_world.scenario import ScenarioParams
-from uav_search_world.world import WorldParams
+from uav_search_agent.params_io import build
 
-ROOT = os.path.join(os.path.dirname(__file__), "..", "src")
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+MISSION_YAML = os.path.join(ROOT, "src", "uav_search_tools", "config", "mission.yaml")
+BUILTIN = {"use_sim_time", "start_type_description_service"}       # every rclpy node has these
 
 
-def flat_yaml(path, node):
-    with open(path) as f:
-        params = yaml.safe_load(f)[node]["ros__parameters"]
+def flat_yaml(blocks):
+    """The dotted parameters of the given blocks of mission.yaml, later blocks winning."""
+    with open(MISSION_YAML) as f:
+        doc = yaml.safe_load(f)
     out = {}
 
     def walk(d, prefix):
@@ -24,45 +27,86 @@ def flat_yaml(path, node):
                 walk(v, prefix + k + ".")
             else:
                 out[prefix + k] = v
-    walk(params, "")
+    for b in blocks:
+        walk(doc[b]["ros__parameters"], "")
     return out
 
 
-def test_agent_yaml_has_every_default():
-    got = flat_yaml(os.path.join(ROOT, "uav_search_agent", "config", "agent.yaml"), "/**")
-    want = flatten(AgentParams())
-    want.update({"uav_id": 1, "fleet": [1, 2, 3, 4], "wait_timeout": 5.0, "extra_subscribers": 0})
-    assert got == want
-
-
-def test_world_yaml_has_every_default():
-    got = flat_yaml(os.path.join(ROOT, "uav_search_world", "config", "world.yaml"), "world")
-    want = {f"scenario.{k}": v for k, v in flatten(ScenarioParams()).items()}
-    want.update({f"world.{k}": v for k, v in flatten(WorldParams()).items()})
-    want.update({k: v for k, v in flatten(AgentParams()).items() if k.split(".")[0] in ("seeker", "dynamics", "estimator")})
-    want.update({"seed": 1, "scenario_file": "", "duration": 600.0, "mode": "lockstep", "control_timeout": 5.0,
-                 "start_timeout": 60.0, "output_dir": "", "publish_truth": True,
-                 "extra_subscribers": 0})
-    assert got == want
-
-
-@pytest.mark.parametrize("yaml_file, node", [("record.yaml", "recorder"), ("watch.yaml", "watch")])
-def test_tool_node_yaml_has_every_declared_default(ros_context, tmp_path, yaml_file, node):
+def make_node(name, ctx, tmp_path, overrides=()):
     from rclpy.parameter import Parameter
+    from uav_search_agent.agent_node import AgentNode
     from uav_search_tools.recorder_node import RecorderNode
     from uav_search_tools.watch_node import WatchNode
-    got = flat_yaml(os.path.join(ROOT, "uav_search_tools", "config", yaml_file), node)
-    if node == "recorder":
-        n = RecorderNode(context=ros_context, parameter_overrides=[Parameter("output", value=str(tmp_path / "bag"))])
-        got["output"] = str(tmp_path / "bag")
-    else:
-        n = WatchNode(context=ros_context)
+    from uav_search_world.world_node import WorldNode
+    over = [Parameter(k, value=v) for k, v in overrides]
+    if name == "recorder":
+        over.append(Parameter("output", value=str(tmp_path / "bag")))
+    cls = {"world": WorldNode, "agent": AgentNode, "recorder": RecorderNode, "watch": WatchNode}[name]
+    return cls(context=ctx, parameter_overrides=over)
+
+
+def declared(node):
+    return {n: p.value for n, p in node.get_parameters_by_prefix("").items() if n not in BUILTIN}
+
+
+NODES = ["world", "agent", "recorder", "watch"]
+
+
+def test_mission_yaml_writes_down_every_declared_default(ros_context, tmp_path):
+    """The file's one /** block holds exactly the union of what the nodes declare, at their defaults."""
+    written = flat_yaml(["/**"])
+    seen = set()
+    for name in NODES:
+        node = make_node(name, ros_context, tmp_path)
+        try:
+            have = declared(node)
+        finally:
+            node.destroy_node()
+        if name == "recorder":
+            have["output"] = written["output"]       # make_node points it into tmp_path
+        assert {n: written.get(n) for n in have} == have, name
+        seen |= set(have)
+    assert set(written) == seen, f"written but declared by no node: {sorted(set(written) - seen)}"
+
+
+@pytest.mark.parametrize("name", NODES)
+def test_every_parameter_has_a_descriptor_and_is_read_only(ros_context, tmp_path, name):
+    from rclpy.parameter import Parameter
+    node = make_node(name, ros_context, tmp_path)
     try:
-        builtin = {"use_sim_time", "start_type_description_service"}       # every rclpy node has these
-        declared = {name: p.value for name, p in n.get_parameters_by_prefix("").items() if name not in builtin}
-        assert declared == got
+        names = sorted(declared(node))
+        docs = open(os.path.join(ROOT, "docs", "parameters.md")).read()
+        for d, n in zip(node.describe_parameters(names), names):
+            assert d.description and d.read_only, n
+            value = node.get_parameter(n).value
+            if isinstance(value, float):
+                assert len(d.floating_point_range) == 1, n
+            elif isinstance(value, int) and not isinstance(value, bool):
+                assert len(d.integer_range) == 1, n
+            assert f"`{n}`" in docs or f"`{n.split('.')[0]}.*`" in docs, f"{n} is not in docs/parameters.md"
+        # what `ros2 param set` does: refused with a reason, the value unchanged
+        first = names[0]
+        before = node.get_parameter(first).value
+        result = node.set_parameters([Parameter(first, value=before)])[0]
+        assert not result.successful and "read-only" in result.reason
+        assert node.get_parameter(first).value == before
     finally:
-        n.destroy_node()
+        node.destroy_node()
+
+
+def test_out_of_range_and_mistyped_values_are_refused_at_start(ros_context, tmp_path):
+    from rclpy.exceptions import ParameterException
+    with pytest.raises(ParameterException, match="dynamics.period"):
+        make_node("agent", ros_context, tmp_path, [("dynamics.period", -0.5)])
+    with pytest.raises(ParameterException, match="wait_timeout"):
+        make_node("agent", ros_context, tmp_path, [("wait_timeout", "soon")])
+    with pytest.raises(ValueError, match="mode"):
+        make_node("world", ros_context, tmp_path, [("mode", "fast")])
+
+
+def test_world_refuses_a_region_that_is_not_the_uav_models(ros_context, tmp_path):
+    with pytest.raises(ValueError, match="estimator.region"):
+        make_node("world", ros_context, tmp_path, [("estimator.region", [0.0, 0.0, 200.0, 300.0])])
 
 
 @pytest.mark.parametrize("name, value, message", [
@@ -82,3 +126,9 @@ def test_bad_values_are_refused_by_name(name, value, message):
 def test_overrides_apply():
     p = build(AgentParams(), {"mpc.horizon": 3, "mpc.input_levels": [-1.0, 1.0], "dynamics.speed": 20.0})
     assert p.mpc.horizon == 3 and p.mpc.input_levels == ((-1.0, 1.0),) * 3 and p.dynamics.speed == 20.0
+
+
+def test_parameters_doc_is_up_to_date():
+    from uav_search_tools.parameters_doc import markdown
+    with open(os.path.join(ROOT, "docs", "parameters.md")) as f:
+        assert f.read() == markdown(), "regenerate it: ./uavs parameters-doc > docs/parameters.md"

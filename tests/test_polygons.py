@@ -99,7 +99,8 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
     cache, home tiles, a tiny capacity that forces evictions) rebuilds exactly the
     sender's pieces, step after step."""
     from uav_search_agent.estimator import Estimate
-    from uav_search_agent.msg_conversions import SetDecoder, SetEncoder, estimate_from_msg, estimate_msg, tiled_set_msg
+    from uav_search_agent.ros_codec import SetDecoder, SetEncoder, tiled_set_msg
+    from uav_search_agent.ros_messages import estimate_from_msg, estimate_msg
     tiling = Tiling(REGION, 50.0)
     encoder = SetEncoder()
     cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)

@@ -120,7 +120,8 @@ def glob_summaries(out):
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     from rclpy.serialization import deserialize_message
-    from uav_search_agent.msg_conversions import SetDecoder, estimate_from_msg
+    from uav_search_agent.ros_codec import SetDecoder
+    from uav_search_agent.ros_messages import estimate_from_msg
     from uav_search_msgs.msg import SharedEstimate
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load, read_jsonl

@@ -20,6 +20,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TargetTruth.msg"
   "msg/GroundTruth.msg"
   "msg/MissionMetrics.msg"
+  "msg/MissionState.msg"
+  "msg/EstimateSummary.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

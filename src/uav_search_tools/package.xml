@@ -21,6 +21,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>domain_coordinator</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,6 +12,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>uav_search_msgs</exec_depend>
   <exec_depend>uav_search_agent</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -1,82 +1,77 @@
 """ROS 2 node of one UAV: a thin adapter around ``agent.Agent``.
 
 Topics (relative to the node's namespace, /uav<id> by convention):
-  sub observation      uav_search_msgs/Observation     from the world, this UAV only
-  sub inbox/estimate   uav_search_msgs/SharedEstimate  neighbours' estimates, relayed in range
-  sub inbox/plan       uav_search_msgs/PlannedInputs   neighbours' plans, relayed in range
-  pub outbox/estimate  uav_search_msgs/SharedEstimate  this UAV's atomic estimate
-  pub outbox/plan      uav_search_msgs/PlannedInputs   this UAV's input sequence
-  pub control          uav_search_msgs/ControlCommand  the first input, to the world
-  pub markers          visualization_msgs/MarkerArray  Xbar_{i,l} and target sets, while subscribed
+  sub observation       uav_search_msgs/Observation     from the world, this UAV only
+  sub inbox/estimate    uav_search_msgs/SharedEstimate  neighbours' estimates, relayed in range
+  sub inbox/plan        uav_search_msgs/PlannedInputs   neighbours' plans, relayed in range
+  sub /world/mission    uav_search_msgs/MissionState    latched: the UAV model to check, the end
+  pub outbox/estimate   uav_search_msgs/SharedEstimate  this UAV's atomic estimate
+  pub outbox/plan       uav_search_msgs/PlannedInputs   this UAV's input sequence
+  pub control           uav_search_msgs/ControlCommand  the first input, to the world
+  pub estimate_summary  uav_search_msgs/EstimateSummary what it knows, readable (while subscribed)
+  pub markers           visualization_msgs/MarkerArray  Xbar_{i,l} and target sets (while subscribed)
 
 Per step k: observe -> publish estimate -> fuse the estimates of the
 neighbours named in the observation -> wait for the plans of lower-id
 neighbours -> plan -> publish plan and control. Waits end after
 ``wait_timeout`` seconds with a warning naming the missing UAVs.
-Every incoming message is validated first; a rejected one is logged and
-counted in ``rejections`` and changes nothing.
+Observations wait until the world's UAV model was checked against this
+node's (a mismatch ends the node with code 2). Every incoming message is
+validated first; a rejected one is counted and logged (rate-limited) and
+changes nothing. The node exits once the world's mission is FINISHED.
 """
-from collections import Counter
+import json
 import sys
 import time
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 import shapely
 
-from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
+from uav_search_msgs.msg import ControlCommand, EstimateSummary, MissionState, Observation, PlannedInputs, SharedEstimate
 from visualization_msgs.msg import MarkerArray
 
 from .agent import Agent, AgentParams
-from .markers import estimate_markers
-from .msg_conversions import (MessageError, SetDecoder, SetEncoder, control_msg, detections_from_msg,
-                              estimate_from_msg, estimate_msg, plan_from_msg, plan_msg, state_from_msg)
-from .params_io import build, flatten
+from .parameters import AGENT_DOCS, AgentNodeParams, model_mismatch, uav_model
+from .params_io import build
+from .rejections import RejectionLog
+from .ros_codec import MessageError, SetDecoder, SetEncoder
 from .ros_main import run
-
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-
-
-def declare_flat(node, defaults):
-    """Declare every dotted parameter with its default; return {name: value}."""
-    out = {}
-    for name, default in defaults.items():
-        node.declare_parameter(name, default)
-        out[name] = node.get_parameter(name).value
-    return out
+from .ros_markers import estimate_markers
+from .ros_messages import (control_msg, detections_from_msg, estimate_from_msg, estimate_msg, estimate_summary_msg,
+                           plan_from_msg, plan_msg, state_from_msg)
+from .ros_params import declare_all
+from .ros_qos import STEP, latched
 
 
 class AgentNode(Node):
     def __init__(self, **kwargs):
         super().__init__("agent", **kwargs)
-        uav_id = self.declare_parameter("uav_id", 1).value
-        fleet = list(self.declare_parameter("fleet", [1, 2, 3, 4]).value)
-        self.wait_timeout = float(self.declare_parameter("wait_timeout", 5.0).value)
-        self.extra_subscribers = self.declare_parameter("extra_subscribers", 0).value
-        values = declare_flat(self, flatten(AgentParams()))
-        if not isinstance(uav_id, int) or uav_id < 1:
-            raise ValueError(f"uav_id must be an integer >= 1, got {uav_id!r}")
-        if not (self.wait_timeout > 0):
-            raise ValueError(f"wait_timeout must be > 0, got {self.wait_timeout!r}")
-        if not isinstance(self.extra_subscribers, int) or self.extra_subscribers < 0:
-            raise ValueError(f"extra_subscribers must be an integer >= 0, got {self.extra_subscribers!r}")
-        params = build(AgentParams(), values)
-        self.uav_id = uav_id
-        self.agent = Agent(uav_id, params, fleet=fleet)
+        self.node_params = build(AgentNodeParams(), declare_all(self, AgentNodeParams(), AGENT_DOCS))
+        params = build(AgentParams(), declare_all(self, AgentParams(), AGENT_DOCS))
+        self.uav_id = uav_id = self.node_params.uav_id
+        self.wait_timeout = self.node_params.wait_timeout
+        self.agent = Agent(uav_id, params, fleet=list(self.node_params.fleet))
+        self.model = uav_model(params)
         self.decoder = SetDecoder(params.estimator.region, self.agent.estimator.tiling)
         self.encoder = SetEncoder()
-        self.rejections = Counter()
+        self.rejections = RejectionLog(self.get_logger().warning)
+        self.union_cache = {}
+        self.waits_timed_out = 0          # steps planned after wait_timeout without every neighbour's input
         self.step = None
+        self.model_checked = False
+        self.done, self.exit_code = False, 0
         self.held_observation = None
         self._reset_step_state()
         prefix = f"uav{uav_id}/" if self.get_namespace() == "/" else ""
-        self.pub_estimate = self.create_publisher(SharedEstimate, prefix + "outbox/estimate", QOS)
-        self.pub_plan = self.create_publisher(PlannedInputs, prefix + "outbox/plan", QOS)
-        self.pub_control = self.create_publisher(ControlCommand, prefix + "control", QOS)
-        self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", QOS)
-        self.create_subscription(Observation, prefix + "observation", self.on_observation, QOS)
-        self.create_subscription(SharedEstimate, prefix + "inbox/estimate", self.on_estimate, QOS)
-        self.create_subscription(PlannedInputs, prefix + "inbox/plan", self.on_plan, QOS)
+        self.pub_estimate = self.create_publisher(SharedEstimate, prefix + "outbox/estimate", STEP)
+        self.pub_plan = self.create_publisher(PlannedInputs, prefix + "outbox/plan", STEP)
+        self.pub_control = self.create_publisher(ControlCommand, prefix + "control", STEP)
+        self.pub_summary = self.create_publisher(EstimateSummary, prefix + "estimate_summary", STEP)
+        self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", STEP)
+        self.create_subscription(Observation, prefix + "observation", self.on_observation, STEP)
+        self.create_subscription(SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP)
+        self.create_subscription(PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP)
+        self.create_subscription(MissionState, "/world/mission", self.on_mission, latched())
         self.create_timer(0.05, self.check_deadline)
         self.get_logger().info(f"UAV {uav_id} ready ({params.planner}, {self.agent.cone_count} cones)")
 
@@ -86,19 +81,37 @@ class AgentNode(Node):
         self.deadline = None
 
     def reject(self, kind, reason):
-        self.rejections[kind] += 1
-        self.get_logger().warning(f"rejected {kind}: {reason}")
+        self.rejections.reject(kind, reason)
+
+    # --- the mission ------------------------------------------------------------------
+    def on_mission(self, msg):
+        """Check the world's UAV model once; end when the mission is finished."""
+        if not self.model_checked:
+            try:
+                theirs = json.loads(msg.uav_model)
+            except ValueError:
+                return self.reject("mission", "uav_model is not JSON")
+            diff = model_mismatch(self.model, theirs)
+            if diff:
+                self.get_logger().error("the world's UAV model differs from this node's; refusing to fly: "
+                                        + "; ".join(diff))
+                self.done, self.exit_code = True, 2
+                return
+            self.model_checked = True
+        if msg.state == MissionState.FINISHED:
+            self.get_logger().info(f"mission {msg.status} at step {msg.step}: exiting")
+            self.done = True
 
     # --- callbacks ---------------------------------------------------------------
     def outputs_matched(self):
         """True once the world, and the ``extra_subscribers`` (a recorder), subscribe
         to all three outputs: nothing published is lost."""
-        return all(p.get_subscription_count() >= 1 + self.extra_subscribers
+        return all(p.get_subscription_count() >= 1 + self.node_params.extra_subscribers
                    for p in (self.pub_estimate, self.pub_plan, self.pub_control))
 
     def on_observation(self, msg):
-        if not self.outputs_matched():
-            self.held_observation = msg          # processed by check_deadline once matched
+        if not (self.model_checked and self.outputs_matched()):
+            self.held_observation = msg          # processed by check_deadline once ready
             return
         try:
             if msg.uav_id != self.uav_id:
@@ -106,7 +119,7 @@ class AgentNode(Node):
             if self.step is not None and msg.step <= self.step:
                 raise MessageError(f"observation for step {msg.step}, already at step {self.step}")
             state = state_from_msg(msg.state)
-            detections = detections_from_msg(msg)
+            detections = detections_from_msg(msg, self.agent.params.estimator.noise_bound)
             neighbours = tuple(sorted(int(n) for n in msg.neighbours if n != self.uav_id))
         except MessageError as exc:
             return self.reject("observation", str(exc))
@@ -114,6 +127,7 @@ class AgentNode(Node):
         early_p = {(k, s): p for (k, s), p in self.plans.items() if k == msg.step and s in neighbours}
         self._reset_step_state()
         self.step, self.neighbours, self.stamp = int(msg.step), neighbours, msg.header.stamp
+        self.last_observation = msg
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
         self.pub_estimate.publish(estimate_msg(self.uav_id, self.step, self.agent.estimate(), msg.header.stamp,
@@ -131,6 +145,8 @@ class AgentNode(Node):
     def _check_sender(self, kind, sender, step):
         if sender == self.uav_id:
             raise MessageError(f"{kind} from this UAV's own id {sender}")
+        if sender not in self.node_params.fleet:
+            raise MessageError(f"{kind} from UAV {sender}, not in the fleet")
         if step not in self._accepted_steps():
             raise MessageError(f"{kind} for step {step}, current step is {self.step}")
         if step == self.step and sender not in self.neighbours:
@@ -163,7 +179,7 @@ class AgentNode(Node):
         self.progress()
 
     def check_deadline(self):
-        if self.held_observation is not None and self.outputs_matched():
+        if self.held_observation is not None and self.model_checked and self.outputs_matched():
             msg, self.held_observation = self.held_observation, None
             self.on_observation(msg)
         if self.step is not None and not self.planned and self.deadline and time.monotonic() > self.deadline:
@@ -190,21 +206,26 @@ class AgentNode(Node):
             return
         if missing:
             self.get_logger().warning(f"step {k}: no plan from UAV(s) {missing} within {self.wait_timeout} s")
+        if timed_out:
+            self.waits_timed_out += 1
         seq = self.agent.plan([self.plans[(k, n)] for n in lower if (k, n) in self.plans])
         self.pub_plan.publish(plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp))
         self.pub_control.publish(control_msg(self.uav_id, k, seq[0], self.stamp))
         self.planned = True
-        self.publish_markers()
+        self.publish_readable()
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
         self.plans = {key: v for key, v in self.plans.items() if key[0] > k}
 
-    def publish_markers(self):
-        """This UAV's sets after fusion, for RViz, only while someone subscribes."""
-        if self.pub_markers.get_subscription_count() == 0:
-            return
+    def publish_readable(self):
+        """The summary and the RViz markers of this UAV's sets after fusion,
+        each only while someone subscribes."""
         est = self.agent.estimator
-        sets = [shapely.union_all(est.unexplored.pieces[l]) for l in range(len(est.unexplored))]
-        self.pub_markers.publish(estimate_markers(self.uav_id, sets, est.targets, self.stamp))
+        if self.pub_summary.get_subscription_count() > 0:
+            area = est.unexplored.union_area(self.union_cache)
+            self.pub_summary.publish(estimate_summary_msg(self.uav_id, self.step, est, area, self.stamp))
+        if self.pub_markers.get_subscription_count() > 0:
+            sets = [shapely.union_all(est.unexplored.pieces[l]) for l in range(len(est.unexplored))]
+            self.pub_markers.publish(estimate_markers(self.uav_id, sets, est.targets, self.stamp))
 
 
 def main(args=None):

@@ -4,8 +4,25 @@ ROS parameters and YAML files use dotted names, e.g. ``mpc.alpha1`` or
 ``dynamics.period``. Every default lives in the dataclasses; this module only
 maps names and types, and raises ValueError with the offending name.
 """
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 import math
+
+
+@dataclass(frozen=True)
+class Doc:
+    """What a parameter means, its unit and, for a number, its range [lo, hi]."""
+    text: str
+    unit: str = ""
+    lo: float = None
+    hi: float = None
+
+    def describe(self):
+        return f"{self.text} ({self.unit})" if self.unit else self.text
+
+
+def undocumented(names, docs):
+    """The names in ``names`` that ``docs`` does not describe (for tests and start-up)."""
+    return sorted(set(names) - set(docs))
 
 
 def flatten(obj, prefix=""):
@@ -67,7 +84,8 @@ def _coerce(name, current, value, owner):
     if isinstance(current, tuple):
         if not isinstance(value, (list, tuple)):
             raise ValueError(f"{name} must be a list, got {value!r}")
-        vals = [_coerce(name, 0.0, v, owner) for v in value]
+        like = current[0] if current and not isinstance(current[0], tuple) else 0.0    # ints stay ints
+        vals = [_coerce(name, like, v, owner) for v in value]
         if current and isinstance(current[0], tuple):
             return (tuple(vals),)        # one list: the same levels at every step (see MpcParams)
         return tuple(vals)

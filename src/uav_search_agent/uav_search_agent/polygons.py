@@ -176,7 +176,12 @@ def check_members(parts, bounds=None):
         bx0, by0, bx1, by1 = bounds
         eps = 1e-6
         if x0 < bx0 - eps or y0 < by0 - eps or x1 > bx1 + eps or y1 > by1 + eps:
-            raise PolygonSetError(f"set bounds {(x0, y0, x1, y1)} outside the region {tuple(bounds)}")
+            raise PolygonSetError(f"set bounds {plain((x0, y0, x1, y1))} outside the region {plain(bounds)}")
+
+
+def plain(values):
+    """Numbers as a person reads them in a log line: [1.5, 2, 300]."""
+    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
 
 
 def summary(geom):

@@ -2,7 +2,7 @@
 std_msgs/Header header
 uint32 uav_id
 uint64 step
-geometry_msgs/Point position     # m
+geometry_msgs/Point position     # metres
 float64 flight_path_angle        # rad (0 in the paper's scenario)
 float64 heading                  # rad, psi, counter-clockwise from +x
 float64 yaw_rate                 # rad/s, r

@@ -1,4 +1,10 @@
-"""``inprocess``: one mission in one process (no ROS graph), same model and results as ``start``."""
+"""``inprocess``: one mission in one process (no ROS graph), same model and results as ``start``.
+
+Shows the mission's progress on a terminal, prints a short summary at the end
+(the whole JSON is in summary.json) and writes the Fig. 4 map (at the last
+step whose sets were recorded; the last step by default) and Fig. 5 curves
+into the results directory. Exit code 0 if the guarantee held, 1 if not,
+130 on Ctrl-C (everything up to the last step written)."""
 import argparse
 import json
 import os
@@ -6,6 +12,7 @@ import sys
 
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
 
+from .progress import MissionProgress, human_summary
 from .runner import MissionParams, run
 
 
@@ -20,15 +27,30 @@ def main(argv=None):
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
     ap.add_argument("--sets-steps", type=int, nargs="+", default=None, metavar="K",
                     help="write the sets at these steps only (implies --record-sets)")
+    ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     scenario = (Scenario.load(args.scenario_file) if args.scenario_file
                 else generate(args.seed, ScenarioParams(uav_count=args.uavs)))
     out = args.out or os.path.join("results", f"inprocess-seed{args.seed}")
-    record = args.record_sets or args.sets_steps is not None
-    _, summary, _ = run(scenario, MissionParams(duration=args.duration, planner=args.planner), out, record,
-                        sets_steps=set(args.sets_steps) if args.sets_steps else None)
-    print(json.dumps(summary, indent=2))
-    return 0
+    params = MissionParams(duration=args.duration, planner=args.planner)
+    steps = int(round(args.duration / params.agent.dynamics.period))
+    sets_steps = set(args.sets_steps) if args.sets_steps else (None if args.record_sets else {steps - 1})
+    progress = MissionProgress(steps, params.agent.dynamics.period)
+    try:
+        _, summary, _ = run(scenario, params, out, True, sets_steps=sets_steps, progress=lambda r, n: progress.update(r))
+    except KeyboardInterrupt:
+        progress.close()
+        with open(os.path.join(out, "summary.json")) as f:
+            print(human_summary(json.load(f), out))
+        return 130
+    progress.close()
+    if not args.no_figures and summary["steps"]:
+        from .plot import mission_figures
+        summary["figures"] = [os.path.basename(p) for p in mission_figures(out)]
+        with open(os.path.join(out, "summary.json"), "w") as f:
+            json.dump(summary, f, indent=2)
+    print(human_summary(summary, out))
+    return 1 if summary["failed"] else 0
 
 
 if __name__ == "__main__":

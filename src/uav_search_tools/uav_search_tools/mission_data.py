@@ -61,7 +61,7 @@ def load(path, sets_steps=None):
     if not is_recording(path):
         return load_results(path)
     from .recording import load_recording          # needs rosbags and the message types
-    return load_recording(path, sets_steps)
+    return MissionData(**load_recording(path, sets_steps))
 
 
 def load_results(path):

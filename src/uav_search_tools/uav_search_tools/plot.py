@@ -49,6 +49,16 @@ def parse_args(argv):
     return ap.parse_args(argv)
 
 
+def mission_figures(out_dir, uav=1, formats=("png",)):
+    """Fig. 4 (map, at the last step with sets) and Fig. 5 (curves) of one mission's
+    results directory, written into it; returns the paths."""
+    from . import figures
+    data = load(out_dir)
+    paths = list(figures.save(figures.map_figure(data, uav)[0], os.path.join(out_dir, "map"), formats))
+    paths += figures.save(figures.curves_figure([data.records])[0], os.path.join(out_dir, "curves"), formats)
+    return paths
+
+
 def _default(source, name):
     """Beside a recording, inside a results directory."""
     base = os.path.dirname(os.path.abspath(source)) if is_recording(source) else source

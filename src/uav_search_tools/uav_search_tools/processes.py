@@ -1,14 +1,13 @@
 """Start ROS executables as OS processes and stop them cleanly (ROS-free)."""
 import ctypes
-import fcntl
+import itertools
 import os
 import signal
 import subprocess
 import time
 
 from ament_index_python.packages import get_package_prefix
-
-DOMAIN_RANGE = range(1, 102)      # safe ROS_DOMAIN_IDs with Fast DDS, 0 left to the user's own graph
+import domain_coordinator
 
 
 def executable(package, name):
@@ -19,24 +18,35 @@ def executable(package, name):
     return path
 
 
-class DomainLock:
-    """Holds a ROS_DOMAIN_ID no other uav-search run on this machine holds."""
+def domain_range(text=None):
+    """The ROS_DOMAIN_IDs uav-search may take: ``UAVS_DOMAIN_IDS`` ("lo-hi", within
+    1-100, e.g. to leave some to other users of the machine), else 1-100."""
+    text = text if text is not None else os.environ.get("UAVS_DOMAIN_IDS", "1-100")
+    try:
+        lo, hi = (int(v) for v in text.split("-"))
+    except ValueError:
+        raise ValueError(f"UAVS_DOMAIN_IDS must be 'lo-hi', got {text!r}") from None
+    if not 1 <= lo <= hi <= 100:
+        raise ValueError(f"UAVS_DOMAIN_IDS must lie within 1-100, got {text!r}")
+    return range(lo, hi + 1)
 
-    def __init__(self, wanted=None, lock_dir="/tmp"):
-        candidates = [wanted] if wanted is not None else list(DOMAIN_RANGE)
-        for d in candidates:
-            f = open(os.path.join(lock_dir, f"uav-search-domain-{d}.lock"), "w")
-            try:
-                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                f.close()
-                continue
-            self.domain, self._file = d, f
-            return
-        raise RuntimeError("no free ROS_DOMAIN_ID" if wanted is None else f"ROS_DOMAIN_ID {wanted} is in use")
+
+class DomainLock:
+    """Holds a ROS_DOMAIN_ID no other run on this machine holds, through
+    domain_coordinator (a port bound per domain), until ``release()``."""
+
+    def __init__(self, wanted=None):
+        ids = domain_range()
+        tries = itertools.count(os.getpid())      # spread concurrent runs over the range
+        self._reservation = domain_coordinator.domain_id(
+            lambda: wanted if wanted is not None else ids[next(tries) % len(ids)])
+        try:
+            self.domain = self._reservation.__enter__()
+        except RuntimeError:
+            raise RuntimeError("no free ROS_DOMAIN_ID" if wanted is None else f"ROS_DOMAIN_ID {wanted} is in use")
 
     def release(self):
-        self._file.close()
+        self._reservation.__exit__(None, None, None)
 
 
 class ProcessGroup:
@@ -51,12 +61,15 @@ class ProcessGroup:
                                             start_new_session=True, preexec_fn=_die_with_parent)
         return self.procs[name]
 
-    def first_exit(self, poll=0.1, ignore=()):
-        """Block until a child (not in ``ignore``) exits; return (name, returncode)."""
+    def first_exit(self, poll=0.1, ignore=(), on_poll=None):
+        """Block until a child (not in ``ignore``) exits; return (name, returncode).
+        ``on_poll()`` is called every ``poll`` seconds meanwhile (progress)."""
         while True:
             for name, p in self.procs.items():
                 if name not in ignore and p.poll() is not None:
                     return name, p.returncode
+            if on_poll:
+                on_poll()
             time.sleep(poll)
 
     def wait(self, name, timeout):

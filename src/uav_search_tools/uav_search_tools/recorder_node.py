@@ -12,15 +12,18 @@ import sys
 import time
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
+from uav_search_agent.params_io import build
 from uav_search_agent.ros_main import run
+from uav_search_agent.ros_params import declare_all
+from uav_search_agent.ros_qos import monitor
 from uav_search_msgs.msg import CommunicationGraph
 
 from . import recording
+from .parameters import RECORDER_DOCS, RecorderParams
 
-QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+QOS = monitor(1000)
 
 
 def message_class(msgtype):
@@ -33,18 +36,12 @@ def message_class(msgtype):
 class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
-        p = {n: self.declare_parameter(n, d).value for n, d in (
-            ("output", "mission_bag"), ("storage", "mcap"), ("fleet", [1, 2, 3, 4]), ("steps", 0),
-            ("publish_truth", True))}
-        if not isinstance(p["steps"], int) or p["steps"] < 0:
-            raise ValueError(f"steps must be an integer >= 0, got {p['steps']!r}")
-        if not p["fleet"] or any(not isinstance(i, int) or i < 1 for i in p["fleet"]):
-            raise ValueError(f"fleet must be a list of UAV ids >= 1, got {p['fleet']!r}")
-        recording.storage_plugin(p["storage"])           # refuses an unknown storage now
-        self.fleet, self.steps, self.truth = list(p["fleet"]), p["steps"], p["publish_truth"]
+        p = build(RecorderParams(), declare_all(self, RecorderParams(), RECORDER_DOCS))
+        recording.storage_plugin(p.storage)           # refuses an unknown storage now
+        self.fleet, self.steps, self.truth = list(p.fleet), p.steps, p.publish_truth
         store = recording.typestore()
-        self.writer = recording.open_writer(p["output"], p["storage"])
-        self.output = p["output"]
+        self.writer = recording.open_writer(p.output, p.storage)
+        self.output = p.output
         self.counts, self.edges = {}, []
         self.connections = {}
         self.finished = False
@@ -52,7 +49,7 @@ class RecorderNode(Node):
             self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
             self.create_subscription(message_class(msgtype), topic,
                                      lambda raw, topic=topic: self.on_message(topic, raw), QOS, raw=True)
-        self.get_logger().info(f"recording {len(self.connections)} topics to {self.output} ({p['storage']})")
+        self.get_logger().info(f"recording {len(self.connections)} topics to {self.output} ({p.storage})")
 
     def on_message(self, topic, raw):
         if self.finished:
@@ -82,15 +79,19 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
-def spin_until_complete(node, executor):
-    import rclpy
-    while rclpy.ok() and not node.finished:
-        executor.spin_once(timeout_sec=0.1)
-    return 0
+    # ros_main.run: spin until complete; a signal closes the recording as it is
+    exit_code = 0
+
+    @property
+    def done(self):
+        return self.finished
+
+    def interrupted(self):
+        self.finish()
 
 
 def main(args=None):
-    return run(RecorderNode, "uav_search_tools", spin=spin_until_complete, args=args)
+    return run(RecorderNode, "uav_search_tools", args=args)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ import os
 
 import numpy as np
 
-from .mission_data import MissionData
 
 WORLD_TOPICS = (("/clock", "rosgraph_msgs/msg/Clock"),
                 ("/world/communication_graph", "uav_search_msgs/msg/CommunicationGraph"),
@@ -100,11 +99,12 @@ def topic_counts(path):
 
 
 def load_recording(path, sets_steps=None):
-    """MissionData from a recording: region, obstacles and targets from the ground
+    """The fields of a MissionData (mission_data.load builds it) from a recording: region, obstacles and targets from the ground
     truth, metrics and tracks per step, and each UAV's shared estimate (decoded
     at the steps in ``sets_steps`` or where it is true if it is a function, at
     the last step for "last", or at every step for None) as its sets."""
-    from uav_search_agent.msg_conversions import MessageError, SetDecoder, metrics_from_msg
+    from uav_search_agent.ros_codec import MessageError, SetDecoder
+    from uav_search_world.ros_messages import metrics_from_msg
     store = typestore()
     truth, metrics, estimates = {}, {}, {}
     for topic, msgtype, _, raw in read_messages(path):
@@ -150,5 +150,5 @@ def load_recording(path, sets_steps=None):
         rec["detected_target_ids"] = sorted(known & truth_ids)
     obstacles = np.array([[*o.footprint, o.height] for o in first.obstacles], dtype=float).reshape(-1, 5)
     targets = [(int(t.target_id), float(t.position.x), float(t.position.y)) for t in first.targets]
-    return MissionData(region=region, obstacles=obstacles, targets=targets, records=records, sets=sets, source=path)
+    return dict(region=region, obstacles=obstacles, targets=targets, records=records, sets=sets, source=path)
 

@@ -10,12 +10,10 @@ Per step k, exactly as the distributed system does it:
 Deterministic for a seed.
 """
 from dataclasses import dataclass, field, replace
-import json
-import os
 import time
 
 from uav_search_agent.agent import Agent, AgentParams
-from uav_search_agent.polygons import to_wkb
+from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
 from uav_search_world.truth import step_metrics, summarize
 from uav_search_world.world import World, WorldParams
@@ -31,17 +29,16 @@ class MissionParams:
 
 
 def agent_params_for(scenario, mission):
-    """Agent parameters consistent with the scenario (region, noise bound) and planner."""
+    """Agent parameters consistent with the scenario (the region X_T) and the planner."""
     a = mission.agent
-    est = replace(a.estimator, region=tuple(scenario.params.region), noise_bound=tuple(mission.world.noise_bound))
-    return replace(a, estimator=est, planner=mission.planner)
+    return replace(a, estimator=replace(a.estimator, region=tuple(scenario.params.region)), planner=mission.planner)
 
 
 class Mission:
     def __init__(self, scenario, params=MissionParams()):
         self.scenario, self.params = scenario, params
         ap = agent_params_for(scenario, params)
-        self.world = World(scenario, params.world, ap.seeker, ap.dynamics)
+        self.world = World(scenario, params.world, ap.seeker, ap.dynamics, ap.estimator.noise_bound)
         ids = self.world.uav_ids
         self.agents = {i: Agent(i, ap, fleet=ids) for i in ids}
         self.steps = int(round(params.duration / ap.dynamics.period))
@@ -88,49 +85,37 @@ class Mission:
                             dict(self.world.states))
 
     def sets_record(self, k):
-        """Every UAV's sets after step k (after fusion), as WKB hex, for an independent checker."""
-        return {"step": k, "uavs": {str(i): {
-            "targets": {str(j): to_wkb(x).hex() for j, x in sorted(a.estimator.targets.items())},
-            "unexplored": [to_wkb(a.estimator.unexplored.set_of(l)).hex() for l in range(a.cone_count)]}
-            for i, a in sorted(self.agents.items())}}
+        """Every UAV's sets after step k (after fusion), for figures and the independent checker."""
+        return sets_row(k, {i: a.estimator for i, a in self.agents.items()})
 
 
 def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None):
     """Run a whole mission; returns (records, summary, mission). Writes files if
-    out_dir; with record_sets, every UAV's sets at every step, or at the steps
-    in ``sets_steps``, to sets.jsonl."""
+    out_dir (results.ResultsWriter); with record_sets, every UAV's sets at every
+    step, or at the steps in ``sets_steps``, to sets.jsonl. ``progress(record,
+    steps)`` is called after every step. Ctrl-C ends it as "interrupted", with
+    everything up to the last step written, and re-raises."""
     mission = Mission(scenario, params)
-    records, sets_file = [], None
-    if out_dir:
-        os.makedirs(out_dir, exist_ok=True)
-        scenario.save(os.path.join(out_dir, "scenario.yaml"))
-        if record_sets:
-            sets_file = open(os.path.join(out_dir, "sets.jsonl"), "w")
+    writer = ResultsWriter(out_dir, scenario)
+    records, status = [], "aborted"
     t0 = time.perf_counter()
     try:
         for _ in range(mission.steps):
             records.append(mission.step())
-            if sets_file and (sets_steps is None or records[-1]["step"] in sets_steps):
-                sets_file.write(json.dumps(mission.sets_record(records[-1]["step"])) + "\n")
+            writer.record(records[-1])
+            if record_sets and (sets_steps is None or records[-1]["step"] in sets_steps):
+                writer.sets(mission.sets_record(records[-1]["step"]))
             if progress:
-                progress(len(records), mission.steps)
+                progress(records[-1], mission.steps)
+        status = "completed"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
     finally:
-        if sets_file:
-            sets_file.close()
-    wall = time.perf_counter() - t0
-    summary = summarize(records, scenario, wall, mission.period)
-    summary["planner"] = params.planner
-    if out_dir:
-        write_results(out_dir, records, summary)
+        summary = summarize(records, scenario, time.perf_counter() - t0, mission.period)
+        summary["planner"] = params.planner
+        summary = writer.finish(outcome(summary, status))
     return records, summary, mission
-
-
-def write_results(out_dir, records, summary):
-    with open(os.path.join(out_dir, "metrics.jsonl"), "w") as f:
-        for r in records:
-            f.write(json.dumps(r) + "\n")
-    with open(os.path.join(out_dir, "summary.json"), "w") as f:
-        json.dump(summary, f, indent=2)
 
 
 def paper_scenario(seed, **overrides):

@@ -1,12 +1,16 @@
 """``start``: the default search mission, world + one process per UAV on real DDS.
 
 Starts ``lib/uav_search_world/world`` and N ``lib/uav_search_agent/agent``
-processes with a ROS_DOMAIN_ID no other run holds, waits for the mission to
-end, stops every process (also on Ctrl-C or when a node dies), and leaves the
-results in the output directory: metrics.jsonl, summary.json, scenario.yaml
-and one log per node. With ``--record``, a recorder node writes every topic
-to a rosbag2 recording; the world and the agents wait for it before step 0,
-and the launcher waits for it to hold the last step before stopping.
+processes, all with the one parameter file config/mission.yaml, under a
+ROS_DOMAIN_ID no other run holds; shows the mission's progress on a terminal;
+waits for it to end; stops every process (also on Ctrl-C or when a node dies);
+and leaves the results in the output directory: metrics.jsonl, summary.json
+(with its status: completed, interrupted or aborted), scenario.yaml, sets.jsonl,
+the Fig. 4 map and Fig. 5 curves (map.png, curves.png) and one log per node.
+With ``--record``, a recorder node writes every topic to a rosbag2 recording;
+the world and the agents wait for it before step 0, and the launcher waits for
+it to hold the last step before stopping. Exit code: 0 if the mission
+completed with the guarantee intact, 130 if interrupted, 1 otherwise.
 """
 import argparse
 import json
@@ -17,9 +21,11 @@ import time
 
 from ament_index_python.packages import get_package_share_directory
 
+from uav_search_agent.dynamics import DynamicsParams
 from uav_search_world.scenario import Scenario
 
 from .processes import DomainLock, ProcessGroup, executable
+from .progress import JsonlFollower, MissionProgress, human_summary
 
 
 def parse_args(argv):
@@ -31,12 +37,12 @@ def parse_args(argv):
     ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
     ap.add_argument("--scenario-file", default="", help="scenario YAML instead of --seed")
     ap.add_argument("--out", default=None, help="output directory (default results/mission-seed<seed>)")
-    ap.add_argument("--world-params", default=None, help="world node parameter YAML")
-    ap.add_argument("--agent-params", default=None, help="agent node parameter YAML")
-    ap.add_argument("--domain-id", type=int, default=None)
+    ap.add_argument("--params-file", default=None, help="parameter file (default: config/mission.yaml)")
+    ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
     ap.add_argument("--record", nargs="?", const="", default=None, metavar="PATH",
                     help="record every topic to a rosbag2 recording (default <out>/recording)")
     ap.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="recording format")
+    ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
     args = ap.parse_args(argv)
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
@@ -45,19 +51,25 @@ def parse_args(argv):
     return args
 
 
-def _wait_for_the_end(group, out):
-    """Exit code of the mission: the world's, once the recorder (if any) holds everything."""
-    name, rc = group.first_exit()
-    if name == "recorder" and rc == 0:          # it holds every step already
-        name, rc = group.first_exit(ignore=("recorder",))
-    if name != "world":
-        print(f"start: {name} exited with code {rc} before the mission ended; stopping "
+def _wait_for_the_end(group, out, show):
+    """Exit code of the mission: the world's, once the recorder (if any) holds
+    everything. Agents leave once the world says the mission is over, and the
+    recorder once it holds every step: those exits (code 0) are expected."""
+    summary = os.path.join(out, "summary.json")
+    ended = set()
+    while True:
+        name, rc = group.first_exit(ignore=ended, on_poll=show)
+        if name == "world":
+            break
+        if rc == 0 and (name == "recorder" or os.path.exists(summary)):
+            ended.add(name)
+            continue
+        print(f"\nstart: {name} exited with code {rc} before the mission ended; stopping "
               f"(see {os.path.join(out, name + '.log')})", file=sys.stderr)
         return 1
     if rc != 0:
-        print(f"start: the world exited with code {rc} (see {os.path.join(out, 'world.log')})", file=sys.stderr)
         return rc
-    if "recorder" in group.procs:
+    if "recorder" in group.procs and "recorder" not in ended:
         rc = group.wait("recorder", timeout=120.0)
         if rc != 0:
             print(f"start: the recorder did not complete ({'timed out' if rc is None else f'code {rc}'}; see "
@@ -66,23 +78,65 @@ def _wait_for_the_end(group, out):
     return 0
 
 
-def _period(world_yaml):
-    """T of the world's parameter file (the recorder counts steps)."""
-    import yaml
-    with open(world_yaml) as f:
-        return float(yaml.safe_load(f)["world"]["ros__parameters"]["dynamics"]["period"])
-
-
 def _terminate(signum, frame):
     raise KeyboardInterrupt
+
+
+def _node_argv(args, params_file, out, fleet, extra):
+    """{process name: argv} of the world and the agents."""
+    world = [executable("uav_search_world", "world"), "--ros-args", "--params-file", params_file,
+             "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}", "-p", f"mode:={args.mode}",
+             "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}", *extra]
+    model = []
+    if args.scenario_file:      # world and agents search the scenario's region X_T
+        region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
+        world += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
+        model = ["-p", f"estimator.region:={region}"]
+    procs = {"world": world + model}
+    for i in fleet:
+        procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", params_file,
+                            "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
+                            *model, *extra, "-r", f"__ns:=/uav{i}"]
+    return procs
+
+
+def _start_recorder(group, args, out, fleet, params_file):
+    bag = os.path.abspath(args.record or os.path.join(out, "recording"))
+    steps = int(round(args.duration / DynamicsParams().period))
+    group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args", "--params-file", params_file,
+                             "-p", f"output:={bag}", "-p", f"storage:={args.storage}", "-p", f"fleet:={fleet}",
+                             "-p", f"steps:={steps}"], os.path.join(out, "recorder.log"))
+
+
+def _report(out, code, t0, figures):
+    """Finish summary.json, write the figures, print the human summary; the final exit code."""
+    path = os.path.join(out, "summary.json")
+    if not os.path.exists(path):
+        print("start: the world ended without a summary", file=sys.stderr)
+        return code or 1
+    with open(path) as f:
+        summary = json.load(f)
+    summary["launcher_wall_time"] = time.monotonic() - t0
+    if figures and summary.get("steps"):
+        from .plot import mission_figures
+        summary["figures"] = [os.path.basename(p) for p in mission_figures(out)]
+    with open(path, "w") as f:
+        json.dump(summary, f, indent=2)
+    print(human_summary(summary, out))
+    if code == 0 and summary.get("failed"):
+        code = 1
+    return code
 
 
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
     os.makedirs(out, exist_ok=True)
-    world_yaml = args.world_params or os.path.join(get_package_share_directory("uav_search_world"), "config", "world.yaml")
-    agent_yaml = args.agent_params or os.path.join(get_package_share_directory("uav_search_agent"), "config", "agent.yaml")
+    for stale in ("summary.json", "metrics.jsonl"):
+        if os.path.exists(os.path.join(out, stale)):
+            os.remove(os.path.join(out, stale))
+    params_file = args.params_file or os.path.join(get_package_share_directory("uav_search_tools"), "config",
+                                                   "mission.yaml")
     lock = DomainLock(args.domain_id)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -90,54 +144,35 @@ def main(argv=None):
     group = ProcessGroup(env)
     signal.signal(signal.SIGTERM, _terminate)
     t0 = time.monotonic()
-    print(f"start: {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, ROS_DOMAIN_ID={lock.domain}, "
-          f"results in {out}", flush=True)
+    print(f"start: {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, {args.planner}, "
+          f"ROS_DOMAIN_ID={lock.domain}, results in {out}", flush=True)
+    steps = int(round(args.duration / DynamicsParams().period))
+    progress, follower = MissionProgress(steps, DynamicsParams().period), JsonlFollower(os.path.join(out, "metrics.jsonl"))
+
+    def show():
+        for rec in follower.new_records():
+            progress.update(rec)
+
     code = 1
     try:
-        world_argv = [executable("uav_search_world", "world"), "--ros-args", "--params-file", world_yaml,
-                      "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}",
-                      "-p", f"mode:={args.mode}", "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}"]
-        if args.scenario_file:
-            world_argv += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
         extra = []
         if args.record is not None:
-            bag = os.path.abspath(args.record or os.path.join(out, "recording"))
-            steps = int(round(args.duration / _period(world_yaml)))
-            record_yaml = os.path.join(get_package_share_directory("uav_search_tools"), "config", "record.yaml")
-            group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args",
-                                     "--params-file", record_yaml, "-p", f"output:={bag}", "-p", f"storage:={args.storage}",
-                                     "-p", f"fleet:={fleet}", "-p", f"steps:={steps}"],
-                        os.path.join(out, "recorder.log"))
+            _start_recorder(group, args, out, fleet, params_file)
             extra = ["-p", "extra_subscribers:=1"]
-        group.start("world", world_argv + extra, os.path.join(out, "world.log"))
-        agent_extra = list(extra)
-        if args.scenario_file:      # the agents learn the region X_T from the scenario
-            region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
-            agent_extra += ["-p", f"estimator.region:={region}"]
-        for i in fleet:
-            group.start(f"uav{i}", [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", agent_yaml,
-                                    "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
-                                    *agent_extra, "-r", f"__ns:=/uav{i}"],
-                        os.path.join(out, f"uav{i}.log"))
-        code = _wait_for_the_end(group, out)
+        for name, argv in _node_argv(args, params_file, out, fleet, extra).items():
+            group.start(name, argv, os.path.join(out, f"{name}.log"))
+        code = _wait_for_the_end(group, out, show)
     except KeyboardInterrupt:
-        print("start: interrupted; stopping every node", file=sys.stderr)
+        print("\nstart: interrupted; stopping every node (the world writes what it has)", file=sys.stderr)
         code = 130
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)       # a second Ctrl-C does not cut the clean-up short
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         group.stop()
         lock.release()
-    summary_path = os.path.join(out, "summary.json")
-    if code == 0 and os.path.exists(summary_path):
-        with open(summary_path) as f:
-            summary = json.load(f)
-        summary["launcher_wall_time"] = time.monotonic() - t0
-        with open(summary_path, "w") as f:
-            json.dump(summary, f, indent=2)
-        print(json.dumps(summary, indent=2))
-    elif code == 0:
-        code = 1
-        print("start: the world ended without a summary", file=sys.stderr)
-    return code
+        show()
+        progress.close()
+    return _report(out, code, t0, not args.no_figures)
 
 
 if __name__ == "__main__":

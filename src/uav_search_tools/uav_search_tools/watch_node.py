@@ -12,15 +12,20 @@ import sys
 from types import SimpleNamespace
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from uav_search_agent.msg_conversions import MessageError, SetDecoder, estimate_from_msg
+from uav_search_agent.params_io import build
+from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.ros_main import run
+from uav_search_agent.ros_messages import estimate_from_msg
+from uav_search_agent.ros_params import declare_all
+from uav_search_agent.ros_qos import monitor
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, SharedEstimate
 from uav_search_world.truth import invariant_violations
 
-QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+from .parameters import WATCH_DOCS, WatchParams
+
+QOS = monitor(10)
 
 
 def render(rows, metrics=None):
@@ -40,16 +45,12 @@ def render(rows, metrics=None):
 
 
 class WatchNode(Node):
+    done, exit_code = False, 0          # runs until stopped (ros_main.run)
+
     def __init__(self, **kwargs):
         super().__init__("watch", **kwargs)
-        p = {n: self.declare_parameter(n, d).value for n, d in (
-            ("fleet", [1, 2, 3, 4]), ("rate", 2.0), ("check_invariant", True), ("tile_size", 50.0),
-            ("clear", True))}
-        if not isinstance(p["rate"], float) or not p["rate"] > 0:
-            raise ValueError(f"rate must be a number > 0, got {p['rate']!r}")
-        if not p["fleet"] or any(not isinstance(i, int) or i < 1 for i in p["fleet"]):
-            raise ValueError(f"fleet must be a list of UAV ids >= 1, got {p['fleet']!r}")
-        self.p, self.fleet = p, list(p["fleet"])
+        self.p = p = build(WatchParams(), declare_all(self, WatchParams(), WATCH_DOCS))
+        self.fleet = list(p.fleet)
         self.latest, self.neighbours, self.truth, self.metrics = {}, {}, None, None
         self.decoder = self.tiling = None
         for i in self.fleet:
@@ -58,7 +59,7 @@ class WatchNode(Node):
         self.create_subscription(CommunicationGraph, "/world/communication_graph", self.on_graph, QOS)
         self.create_subscription(GroundTruth, "/world/ground_truth", self.on_truth, QOS)
         self.create_subscription(MissionMetrics, "/world/metrics", lambda m: setattr(self, "metrics", m), QOS)
-        self.timer = self.create_timer(1.0 / p["rate"], self.refresh)
+        self.timer = self.create_timer(1.0 / p.rate, self.refresh)
 
     def on_graph(self, g):
         nb = {i: [] for i in g.uav_ids}
@@ -70,13 +71,13 @@ class WatchNode(Node):
     def on_truth(self, m):
         if self.tiling is None:
             region = tuple(float(v) for v in m.region)
-            self.tiling, self.decoder = Tiling(region, self.p["tile_size"]), SetDecoder(region)
+            self.tiling, self.decoder = Tiling(region, self.p.tile_size), SetDecoder(region)
         self.truth = [SimpleNamespace(target_id=int(t.target_id), x=t.position.x, y=t.position.y,
                                       detectable_cones=list(t.detectable_cones)) for t in m.targets]
 
     def violations(self, uav, m):
         """Invariant violations of UAV ``uav``'s estimate ``m``, None if unknown."""
-        if not self.p["check_invariant"] or self.truth is None:
+        if not self.p.check_invariant or self.truth is None:
             return None
         try:
             est = estimate_from_msg(m, self.tiling, len(m.unexplored_sets), self.decoder)
@@ -98,7 +99,7 @@ class WatchNode(Node):
 
     def refresh(self):
         text = render(self.rows(), self.metrics)
-        sys.stdout.write(("\x1b[H\x1b[2J" if self.p["clear"] else "") + text + "\n")
+        sys.stdout.write(("\x1b[H\x1b[2J" if self.p.clear else "") + text + "\n")
         sys.stdout.flush()
 
 

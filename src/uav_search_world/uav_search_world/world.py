@@ -11,6 +11,7 @@ import numpy as np
 import shapely
 
 from uav_search_agent.dynamics import DynamicsParams, step as dynamics_step
+from uav_search_agent.estimator import EstimatorParams
 from uav_search_agent.seeker import SeekerParams, footprint_corners
 
 from .visibility import line_of_sight
@@ -18,13 +19,12 @@ from .visibility import line_of_sight
 
 @dataclass(frozen=True)
 class WorldParams:
-    noise_bound: tuple = (5.0, 5.0)      # [w], m: y = x_t + w, w uniform in the box
+    """The world's own parameters. The measurement noise bound [w] of eq. (5) is
+    part of the UAV model (estimator.noise_bound), written once for world and UAVs."""
     comm_range: float = 200.0             # d^c, m
     comm_blocked_by_obstacles: bool = False
 
     def validate(self):
-        if len(self.noise_bound) != 2 or not all(math.isfinite(w) and w >= 0 for w in self.noise_bound):
-            raise ValueError("world.noise_bound must be two finite numbers >= 0")
         if not (math.isfinite(self.comm_range) and self.comm_range >= 0):
             raise ValueError("world.comm_range must be a finite number >= 0")
         return self
@@ -40,8 +40,11 @@ class Observation:
 
 
 class World:
-    def __init__(self, scenario, params=WorldParams(), seeker=SeekerParams(), dynamics=DynamicsParams()):
+    def __init__(self, scenario, params=WorldParams(), seeker=SeekerParams(), dynamics=DynamicsParams(),
+                 noise_bound=EstimatorParams().noise_bound):
+        """noise_bound: [w] = (w1, w2), the measurement noise y = x_t + w, w uniform in [-w, w]."""
         self.scenario, self.params = scenario, params.validate()
+        self.noise_bound = tuple(float(w) for w in noise_bound)
         self.seeker, self.dynamics = seeker.validate(), dynamics.validate()
         self.step_index = 0
         self.states = dict(scenario.uavs)
@@ -61,7 +64,7 @@ class World:
         if np.any(in_fov):
             visible[in_fov] = line_of_sight(np.array(s.position), self.target_xyz[in_fov], self.scenario.obstacles)
         rng = np.random.default_rng([self.scenario.seed, self.step_index, uav_id])
-        w1, w2 = self.params.noise_bound
+        w1, w2 = self.noise_bound
         detections = {}
         for idx in np.flatnonzero(visible):
             noise = rng.uniform([-w1, -w2], [w1, w2])

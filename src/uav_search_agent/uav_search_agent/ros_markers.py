@@ -1,13 +1,10 @@
 """visualization_msgs/MarkerArray for RViz, in the frame ``map`` (ground z = 0).
 
-The world draws the scene (``world_markers``): obstacles as boxes, targets,
-UAVs as arrows and their FoV footprints. Each agent draws what it knows
-(``estimate_markers``): the boundary of each Xbar_{i,l} (one namespace per
-cone) and of each target set X_{i,j}. Nodes publish them only while someone
-subscribes, so they cost nothing otherwise.
+Each agent draws what it knows (``estimate_markers``): the boundary of each
+Xbar_{i,l} (one namespace per cone) and of each target set X_{i,j}, only while
+someone subscribes. ``marker`` and ``clear_marker`` serve the world's scene
+markers too (uav_search_world.ros_markers).
 """
-import math
-
 import numpy as np
 import shapely
 from geometry_msgs.msg import Point
@@ -31,7 +28,7 @@ def boundary_segments(geom):
     return np.concatenate(rings) if rings else np.zeros((0, 2, 2))
 
 
-def _marker(ns, mid, kind, stamp, rgba, scale=(1.0, 1.0, 1.0)):
+def marker(ns, mid, kind, stamp, rgba, scale=(1.0, 1.0, 1.0)):
     m = Marker(ns=ns, id=int(mid), type=kind, action=Marker.ADD)
     m.header.frame_id, m.header.stamp = FRAME, stamp
     m.pose.orientation.w = 1.0
@@ -42,45 +39,22 @@ def _marker(ns, mid, kind, stamp, rgba, scale=(1.0, 1.0, 1.0)):
 
 def lines_marker(ns, mid, geom, stamp, rgba, width=0.6, z=0.2):
     """A LINE_LIST of the boundary of ``geom`` at height z."""
-    m = _marker(ns, mid, Marker.LINE_LIST, stamp, rgba, (width, 0, 0))
+    m = marker(ns, mid, Marker.LINE_LIST, stamp, rgba, (width, 0, 0))
     seg = boundary_segments(geom).reshape(-1, 2)
     m.points = [Point(x=float(x), y=float(y), z=z) for x, y in seg]
     return m
 
 
-def _clear(stamp):
+def clear_marker(stamp):
     m = Marker(action=Marker.DELETEALL)
     m.header.frame_id, m.header.stamp = FRAME, stamp
     return m
 
 
-def world_markers(obstacles, targets, states, footprints, stamp):
-    """Scene: obstacles (CUBE), targets (SPHERE), UAVs (ARROW), footprints (LINE_STRIP)."""
-    out = MarkerArray(markers=[_clear(stamp)])
-    for k, (x0, y0, x1, y1, h) in enumerate(obstacles):
-        m = _marker("obstacles", k, Marker.CUBE, stamp, (0.55, 0.55, 0.55, 0.8), (x1 - x0, y1 - y0, h))
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = (x0 + x1) / 2, (y0 + y1) / 2, h / 2
-        out.markers.append(m)
-    for tid, x, y in targets:
-        m = _marker("targets", tid, Marker.SPHERE, stamp, (0.05, 0.05, 0.05, 1.0), (4, 4, 4))
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(x), float(y), 2.0
-        out.markers.append(m)
-    for i, s in sorted(states.items()):
-        m = _marker("uavs", i, Marker.ARROW, stamp, (0.9, 0.1, 0.1, 1.0), (20, 4, 4))
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = s.x, s.y, s.z
-        m.pose.orientation.z, m.pose.orientation.w = math.sin(s.heading / 2), math.cos(s.heading / 2)
-        out.markers.append(m)
-        f = _marker("footprints", i, Marker.LINE_STRIP, stamp, (0.9, 0.1, 0.1, 0.9), (0.8, 0, 0))
-        xy = np.asarray(footprints[i].exterior.coords)
-        f.points = [Point(x=float(x), y=float(y), z=0.3) for x, y in xy]
-        out.markers.append(f)
-    return out
-
-
 def estimate_markers(uav_id, unexplored_sets, target_sets, stamp):
     """What UAV ``uav_id`` knows: Xbar_{i,l} per cone (ns uav<i>/unexplored_<l>),
     target sets (ns uav<i>/target_sets, id = target id)."""
-    out = MarkerArray(markers=[_clear(stamp)])
+    out = MarkerArray(markers=[clear_marker(stamp)])
     for l, geom in enumerate(unexplored_sets):
         r, g, b = CONE_COLOURS[l % len(CONE_COLOURS)]
         out.markers.append(lines_marker(f"uav{uav_id}/unexplored_{l + 1}", 0, geom, stamp, (r, g, b, 0.9),

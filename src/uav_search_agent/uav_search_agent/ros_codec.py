@@ -1,7 +1,8 @@
-"""Conversions between uav_search_msgs and the ROS-free model types.
+"""The set codec: PolygonSet messages <-> shapely sets (ISO WKB), validated.
 
-Decoders validate: they raise MessageError with a reason a node can log, and
-never return a partial object.
+Decoders raise MessageError with a reason a node can log, and never return a
+partial object. SetEncoder and SetDecoder cache per piece: most pieces do not
+change from one step to the next.
 """
 import array
 import math
@@ -9,26 +10,14 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_msgs.msg import (ControlCommand, Detection, MissionMetrics, Observation, PlannedInputs,
-                                 PolygonSet, SharedEstimate, TargetEstimate, UavState as UavStateMsg)
+from uav_search_msgs.msg import PolygonSet
 
-from .dynamics import UavState
-from .estimator import Estimate
 from .polygons import (EMPTY, PolygonSetError, check_members, encode_members, member_payloads, summary, summary_of,
                        to_wkb, vertex_counts)
-from .tiles import TiledSets
-
-MAX_TARGETS = 256
-MAX_CONES = 64
-MAX_INPUTS = 64
 
 
 class MessageError(ValueError):
     """An incoming message that must be rejected; str() is the logged reason."""
-
-
-def _finite(*values):
-    return all(math.isfinite(float(v)) for v in values)
 
 
 # --- polygon sets -----------------------------------------------------------------
@@ -172,130 +161,3 @@ class SetDecoder:
 def polygon_set_from_msg(msg, region=None):
     """Decode and check one PolygonSet (no caching); raises MessageError."""
     return SetDecoder(region).geometry(msg)
-
-
-# --- states and plans --------------------------------------------------------------
-def state_msg(uav_id, step, s, stamp=None):
-    m = UavStateMsg(uav_id=int(uav_id), step=int(step), flight_path_angle=s.flight_path_angle,
-                    heading=s.heading, yaw_rate=s.yaw_rate, yaw_rate_derivative=s.yaw_rate_derivative)
-    m.position.x, m.position.y, m.position.z = s.x, s.y, s.z
-    if stamp is not None:
-        m.header.stamp = stamp
-    m.header.frame_id = "map"
-    return m
-
-
-def state_from_msg(m):
-    vals = (m.position.x, m.position.y, m.position.z, m.flight_path_angle, m.heading, m.yaw_rate,
-            m.yaw_rate_derivative)
-    if not _finite(*vals):
-        raise MessageError("state rejected: non-finite number")
-    return UavState(*vals)
-
-
-def plan_msg(uav_id, step, start, inputs, stamp=None):
-    m = PlannedInputs(uav_id=int(uav_id), step=int(step), start_state=state_msg(uav_id, step, start, stamp),
-                      inputs=[float(u) for u in inputs])
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
-def plan_from_msg(m):
-    if len(m.inputs) > MAX_INPUTS:
-        raise MessageError(f"plan rejected: {len(m.inputs)} inputs exceed {MAX_INPUTS}")
-    if not _finite(*m.inputs):
-        raise MessageError("plan rejected: non-finite input")
-    return state_from_msg(m.start_state), tuple(float(u) for u in m.inputs)
-
-
-def control_msg(uav_id, step, u, stamp=None):
-    m = ControlCommand(uav_id=int(uav_id), step=int(step), input=float(u))
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
-# --- observations ---------------------------------------------------------------
-def observation_msg(obs, neighbours, footprint, noise_bound, stamp=None):
-    m = Observation(uav_id=obs.uav_id, step=obs.step, state=state_msg(obs.uav_id, obs.step, obs.state, stamp),
-                    footprint=polygon_set_msg(footprint), neighbours=[int(n) for n in sorted(neighbours)])
-    w1, w2 = noise_bound
-    for j, (y1, y2) in sorted(obs.detections.items()):
-        m.detections.append(Detection(target_id=int(j), measurement=[y1, y2],
-                                      box=[y1 - w1, y2 - w2, y1 + w1, y2 + w2]))
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
-def detections_from_msg(m):
-    out = {}
-    for d in m.detections:
-        if not _finite(*d.measurement):
-            raise MessageError("observation rejected: non-finite measurement")
-        out[int(d.target_id)] = (float(d.measurement[0]), float(d.measurement[1]))
-    return out
-
-
-# --- the atomic estimate ------------------------------------------------------------
-def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
-    """The atomic SharedEstimate; ``encoder`` (a SetEncoder the caller keeps) saves re-encoding pieces."""
-    m = SharedEstimate(sender_id=int(sender_id), step=int(step))
-    for j, geom in sorted(estimate.targets.items()):
-        m.targets.append(TargetEstimate(target_id=int(j), set=polygon_set_msg(geom)))
-    m.unexplored_sets = (encoder.messages(estimate.unexplored.pieces) if encoder is not None
-                         else [tiled_set_msg(row) for row in estimate.unexplored.pieces])
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
-def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25):
-    """Decode a whole SharedEstimate or raise: never a partial estimate."""
-    if len(m.targets) > MAX_TARGETS:
-        raise MessageError(f"estimate rejected: {len(m.targets)} targets exceed {MAX_TARGETS}")
-    if len(m.unexplored_sets) != cone_count:
-        raise MessageError(f"estimate rejected: {len(m.unexplored_sets)} unexplored sets, expected {cone_count}")
-    targets = {}
-    for t in m.targets:
-        if int(t.target_id) in targets:
-            raise MessageError(f"estimate rejected: target {t.target_id} listed twice")
-        geom = decoder.geometry(t.set)
-        if geom.is_empty:
-            raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
-        targets[int(t.target_id)] = geom
-    tiled = [decoder.tiled_members(p) for p in m.unexplored_sets]
-    same_tiling = decoder.tiling == tiling
-    unexplored = TiledSets.from_members(tiling, [parts for parts, _ in tiled],
-                                        homes=[h for _, h in tiled] if same_tiling else None, normalized=True,
-                                        max_vertices=max_vertices, tolerance=tolerance)
-    return Estimate(targets=targets, unexplored=unexplored)
-
-
-# --- Fig. 5 metrics ------------------------------------------------------------------
-METRIC_FIELDS = {"time": float, "unexplored_area": float, "unexplored_area_per_cone": list,
-                 "unexplored_area_low_cones": float, "unexplored_area_high_cones": float,
-                 "target_set_area": float, "uncertainty": float, "targets_detected": int,
-                 "invariant_violations": int}
-
-
-def metrics_msg(rec, stamp=None):
-    """MissionMetrics of a per-step record (truth.step_metrics)."""
-    m = MissionMetrics(step=int(rec["step"]), **{name: rec[name] for name in METRIC_FIELDS})
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
-def metrics_from_msg(m):
-    """The per-step record's metric fields of a MissionMetrics (rclpy's or rosbags')."""
-    rec = {"step": int(m.step)}
-    for name, kind in METRIC_FIELDS.items():
-        v = getattr(m, name)
-        rec[name] = [float(x) for x in v] if kind is list else kind(v)
-    return rec

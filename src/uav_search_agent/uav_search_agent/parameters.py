@@ -1,0 +1,96 @@
+"""The agent node's parameters, ROS-free: the node's own (``AgentNodeParams``)
+and the model's (``AgentParams``), each described once with its range.
+
+Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
+means and which values it takes. ros_params turns both into ROS parameter
+declarations with descriptors; docs/parameters.md lists the same names.
+"""
+from dataclasses import dataclass
+import math
+
+from .params_io import Doc, flatten
+
+PI = math.pi
+
+
+@dataclass(frozen=True)
+class AgentNodeParams:
+    uav_id: int = 1
+    fleet: tuple = (1, 2, 3, 4)
+    wait_timeout: float = 2.0
+    extra_subscribers: int = 0
+
+    def validate(self):
+        if not self.fleet or len(set(self.fleet)) != len(self.fleet) or min(self.fleet) < 1:
+            raise ValueError(f"fleet must list distinct UAV ids >= 1, got {list(self.fleet)}")
+        if self.uav_id not in self.fleet:
+            raise ValueError(f"uav_id {self.uav_id} is not in fleet {list(self.fleet)}")
+        return self
+
+
+# The UAV model: the world and every agent load these from the same file (the
+# shared /** block of config/mission.yaml) and the agent checks the world's.
+MODEL_DOCS = {
+    "seeker.depression": Doc("seeker axis below the longitudinal axis (3pi/8 in the paper)", "rad", 0.0, PI),
+    "seeker.aperture_azimuth": Doc("full aperture of the seeker pyramid in azimuth (eq. 2)", "rad", 0.01, PI - 0.01),
+    "seeker.aperture_elevation": Doc("full aperture of the seeker pyramid in elevation (eq. 2)", "rad", 0.01, PI - 0.01),
+    "dynamics.period": Doc("T = T^c: control, measurement and communication period", "s", 0.01, 10.0),
+    "dynamics.speed": Doc("V^u, the constant airspeed of eq. (28)", "m/s", 0.1, 100.0),
+    "dynamics.substeps": Doc("integration sub-steps per period", "", 1, 1000),
+    "dynamics.yaw_rate_bound": Doc("bound on abs(r) (0.3 rad/s: minimum turn radius 55 m at 16.6 m/s)", "rad/s",
+                                   0.001, 10.0),
+    "dynamics.input_bound": Doc("bound on abs(u), the yaw-rate derivative's rate", "rad/s^2", 0.001, 10.0),
+    "estimator.region": Doc("X_T on the ground: [min_x, min_y, max_x, max_y]; must equal the world's scenario.region",
+                            "m"),
+    "estimator.noise_bound": Doc("[w_i] half-widths [w1, w2] of the measurement noise (eq. 5); every Detection.box "
+                                 "must be the measurement +- this", "m"),
+    "estimator.tile_size": Doc("storage tiling of the unexplored sets (exact, a speed setting)", "m", 1.0, 10000.0),
+    "estimator.max_vertices": Doc("vertices per piece before the outer simplification", "", 16, 100000),
+    "estimator.simplify_tolerance": Doc("outer simplification tolerance (a piece grows by < 3x this)", "m",
+                                        1e-6, 10.0),
+}
+
+AGENT_DOCS = {
+    "uav_id": Doc("this UAV's id; its topics are under /uav<id>", "", 1, 10000),
+    "fleet": Doc("every UAV id of the mission (the lawnmower splits the region among them)", ""),
+    "wait_timeout": Doc("longest wait in a step for the neighbours' estimates and plans; keep it below the "
+                        "world's control_timeout, so that a silent neighbour does not cost this UAV its control",
+                        "s", 0.01, 3600.0),
+    "extra_subscribers": Doc("subscribers besides the world each output waits for before the first step "
+                             "(1 with a recorder)", "", 0, 100),
+    "planner": Doc("the planner: mpc (the paper's SM-MPC, Sec. V) or lawnmower (baseline)", ""),
+    **MODEL_DOCS,
+    "mpc.horizon": Doc("h, the prediction horizon in steps", "", 1, 6),
+    "mpc.input_levels": Doc("U_k as fractions of the input bound, the same at every step", ""),
+    "mpc.alpha1": Doc("alpha_1 of the score (27): weight of the distance to x*_l", "", -1e6, 1e6),
+    "mpc.alpha2": Doc("alpha_2 of the score (27): weight of the new area", "", -1e6, 1e6),
+    "mpc.lam": Doc("lambda of the score (27)", "m", -1e6, 1e6),
+    "mpc.cell": Doc("raster cell of the score (the score only steers; the estimator is exact)", "m", 0.1, 50.0),
+    "mpc.heading_bins": Doc("footprint templates per full turn", "", 8, 36000),
+    "lawnmower.lane_spacing": Doc("distance between sweep lanes", "m", 1.0, 10000.0),
+    "lawnmower.capture_radius": Doc("a waypoint counts as reached within this distance", "m", 0.1, 10000.0),
+    "lawnmower.heading_gain": Doc("desired yaw rate per rad of heading error", "1/s", 0.001, 100.0),
+    "lawnmower.rate_gain": Doc("input per rad/s of yaw-rate error", "1/s", 0.001, 100.0),
+}
+
+
+def uav_model(params):
+    """{dotted name: value} of the UAV model (seeker, dynamics, estimator) of AgentParams."""
+    return {f"{group}.{name}": v for group in ("seeker", "dynamics", "estimator")
+            for name, v in flatten(getattr(params, group)).items()}
+
+
+def model_mismatch(mine, theirs):
+    """Lines naming every parameter of the UAV model on which two sides disagree."""
+    out = []
+    for name in sorted(set(mine) | set(theirs)):
+        a, b = mine.get(name), theirs.get(name)
+        if _norm(a) != _norm(b):
+            out.append(f"{name}: this node {a!r}, the world {b!r}")
+    return out
+
+
+def _norm(v):
+    if isinstance(v, (list, tuple)):
+        return tuple(_norm(x) for x in v)
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v

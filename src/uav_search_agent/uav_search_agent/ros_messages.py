@@ -1,0 +1,142 @@
+"""Conversions between uav_search_msgs and the ROS-free model types of one UAV:
+states, plans, controls, detections and the atomic estimate.
+
+Decoders validate: they raise MessageError with a reason a node can log, and
+never return a partial object.
+"""
+import math
+
+from uav_search_msgs.msg import (ControlCommand, EstimateSummary, PlannedInputs, SharedEstimate, TargetEstimate,
+                                 UavState as UavStateMsg)
+
+from .dynamics import UavState
+from .estimator import Estimate
+from .polygons import plain, summary, summary_of
+from .ros_codec import MessageError, polygon_set_msg, tiled_set_msg
+from .tiles import TiledSets
+
+MAX_TARGETS = 256
+MAX_CONES = 64
+MAX_INPUTS = 64
+
+
+def _finite(*values):
+    return all(math.isfinite(float(v)) for v in values)
+
+
+# --- states and plans --------------------------------------------------------------
+def state_msg(uav_id, step, s, stamp=None):
+    m = UavStateMsg(uav_id=int(uav_id), step=int(step), flight_path_angle=s.flight_path_angle,
+                    heading=s.heading, yaw_rate=s.yaw_rate, yaw_rate_derivative=s.yaw_rate_derivative)
+    m.position.x, m.position.y, m.position.z = s.x, s.y, s.z
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.header.frame_id = "map"
+    return m
+
+
+def state_from_msg(m):
+    vals = (m.position.x, m.position.y, m.position.z, m.flight_path_angle, m.heading, m.yaw_rate,
+            m.yaw_rate_derivative)
+    if not _finite(*vals):
+        raise MessageError("state rejected: non-finite number")
+    return UavState(*vals)
+
+
+def plan_msg(uav_id, step, start, inputs, stamp=None):
+    m = PlannedInputs(uav_id=int(uav_id), step=int(step), start_state=state_msg(uav_id, step, start, stamp),
+                      inputs=[float(u) for u in inputs])
+    m.header.frame_id = "map"
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m
+
+
+def plan_from_msg(m):
+    if len(m.inputs) > MAX_INPUTS:
+        raise MessageError(f"plan rejected: {len(m.inputs)} inputs exceed {MAX_INPUTS}")
+    if not _finite(*m.inputs):
+        raise MessageError("plan rejected: non-finite input")
+    return state_from_msg(m.start_state), tuple(float(u) for u in m.inputs)
+
+
+def control_msg(uav_id, step, u, stamp=None):
+    m = ControlCommand(uav_id=int(uav_id), step=int(step), input=float(u))
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m
+
+
+# --- observations ---------------------------------------------------------------
+def detections_from_msg(m, noise_bound):
+    """{target id: y} of an Observation. Each Detection.box must be y +- the
+    receiver's noise bound [w] (eq. 5): a world that assumes another bound
+    would break the guarantee, so its detections are refused."""
+    out = {}
+    w1, w2 = noise_bound
+    for d in m.detections:
+        if not _finite(*d.measurement, *d.box):
+            raise MessageError("observation rejected: non-finite measurement or box")
+        y1, y2 = float(d.measurement[0]), float(d.measurement[1])
+        want = (y1 - w1, y2 - w2, y1 + w1, y2 + w2)
+        if any(abs(a - b) > 1e-6 * max(1.0, abs(b)) for a, b in zip(d.box, want)):
+            raise MessageError(f"observation rejected: target {d.target_id}'s box {plain(d.box)} is not the "
+                               f"measurement +- this UAV's noise bound {plain(noise_bound)}")
+        if int(d.target_id) in out:
+            raise MessageError(f"observation rejected: target {d.target_id} detected twice")
+        out[int(d.target_id)] = (y1, y2)
+    return out
+
+
+# --- the atomic estimate ------------------------------------------------------------
+def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
+    """The atomic SharedEstimate; ``encoder`` (a SetEncoder the caller keeps) saves re-encoding pieces."""
+    m = SharedEstimate(sender_id=int(sender_id), step=int(step))
+    for j, geom in sorted(estimate.targets.items()):
+        m.targets.append(TargetEstimate(target_id=int(j), set=polygon_set_msg(geom)))
+    m.unexplored_sets = (encoder.messages(estimate.unexplored.pieces) if encoder is not None
+                         else [tiled_set_msg(row) for row in estimate.unexplored.pieces])
+    m.header.frame_id = "map"
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m
+
+
+def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25):
+    """Decode a whole SharedEstimate or raise: never a partial estimate."""
+    if len(m.targets) > MAX_TARGETS:
+        raise MessageError(f"estimate rejected: {len(m.targets)} targets exceed {MAX_TARGETS}")
+    if len(m.unexplored_sets) != cone_count:
+        raise MessageError(f"estimate rejected: {len(m.unexplored_sets)} unexplored sets, expected {cone_count}")
+    targets = {}
+    for t in m.targets:
+        if int(t.target_id) in targets:
+            raise MessageError(f"estimate rejected: target {t.target_id} listed twice")
+        geom = decoder.geometry(t.set)
+        if geom.is_empty:
+            raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
+        targets[int(t.target_id)] = geom
+    tiled = [decoder.tiled_members(p) for p in m.unexplored_sets]
+    same_tiling = decoder.tiling == tiling
+    unexplored = TiledSets.from_members(tiling, [parts for parts, _ in tiled],
+                                        homes=[h for _, h in tiled] if same_tiling else None, normalized=True,
+                                        max_vertices=max_vertices, tolerance=tolerance)
+    return Estimate(targets=targets, unexplored=unexplored)
+
+
+# --- the readable summary -------------------------------------------------------------
+def estimate_summary_msg(uav_id, step, estimate, unexplored_area, stamp=None):
+    """EstimateSummary of an estimate (targets, unexplored): one line per cone
+    and per target; ``unexplored_area`` is phi(Xbar_i), computed by the caller."""
+    m = EstimateSummary(uav_id=int(uav_id), step=int(step), unexplored_area=float(unexplored_area),
+                        targets_listed=len(estimate.targets))
+    for l, row in enumerate(estimate.unexplored.pieces):
+        area, n, bounds = summary_of(row)
+        m.unexplored_sets.append(f"cone {l + 1}: {area:.1f} m^2, {n} vertices, bounds {plain(bounds)} m")
+    for j, geom in sorted(estimate.targets.items()):
+        area, _, bounds = summary(geom)
+        m.target_sets.append(f"target {j}: {area:.1f} m^2, bounds {plain(bounds)} m")
+    m.header.frame_id = "map"
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m

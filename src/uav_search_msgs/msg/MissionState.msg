@@ -1,0 +1,13 @@
+# The world's mission, latched (transient local, depth 1) on /world/mission:
+# late subscribers get the latest. Agents check the UAV model against their own
+# at start-up, and exit once the state is FINISHED.
+uint8 RUNNING = 1
+uint8 FINISHED = 2
+std_msgs/Header header
+uint8 state
+string status                 # while FINISHED: completed, interrupted or aborted
+uint64 step                   # the current (RUNNING) or last (FINISHED) step
+uint64 steps                  # the mission's length in steps
+uint32[] uav_ids
+float64[4] region             # X_T: [min_x, min_y, max_x, max_y], metres
+string uav_model              # JSON {dotted name: value} of the seeker, dynamics and estimator parameters

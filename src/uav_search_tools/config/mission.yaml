@@ -1,0 +1,68 @@
+# uav-search: every parameter of every node, every default written down once.
+# Units: m, s, rad. Meanings and ranges: docs/parameters.md, or `ros2 param describe <node> <name>`.
+# One file for the whole mission: the launcher, mission.launch.py and `ros2 run --params-file` load it.
+#
+# Everything is in the one wildcard block `/**`, grouped by node below. A node takes the names it
+# declares and ignores the others (world, agent, recorder and watch share `fleet`,
+# `extra_subscribers` and `publish_truth`, with the same meaning). Why not a block per node
+# (`world:`, `/**/agent:`) as Nav2 does: a node-named block overrides the `-p name:=value`
+# arguments of `ros2 run`, which go into `/**`; one wildcard block lets `-p` win, as a user expects.
+/**:
+  ros__parameters:
+    # The UAV model, shared by the world and every agent: they must agree (the agents check the world's).
+    seeker: {depression: 1.1780972450961724, aperture_azimuth: 0.7853981633974483, aperture_elevation: 0.7853981633974483}
+    dynamics: {period: 0.5, speed: 16.6, substeps: 5, yaw_rate_bound: 0.3, input_bound: 0.15}
+    estimator:
+      region: [0.0, 0.0, 300.0, 300.0]
+      noise_bound: [5.0, 5.0]
+      tile_size: 50.0
+      max_vertices: 250
+      simplify_tolerance: 0.25
+    # The world node.
+    seed: 1
+    scenario_file: ''
+    duration: 600.0
+    mode: lockstep
+    control_timeout: 5.0
+    start_timeout: 60.0
+    output_dir: ''
+    publish_truth: true
+    extra_subscribers: 0
+    sets_steps: [-1]
+    scenario:
+      region: [0.0, 0.0, 300.0, 300.0]
+      altitude: 100.0
+      obstacle_count: 7
+      obstacle_side: [40.0, 60.0]
+      obstacle_height: [80.0, 90.0]
+      obstacle_spacing: 20.0
+      target_count: 10
+      target_max_obstacle_distance: 15.0
+      uav_count: 4
+      uav_start_region: [0.0, 0.0, 300.0, 300.0]
+      max_draws: 100000
+    world: {comm_range: 200.0, comm_blocked_by_obstacles: false}
+    # Every agent node (/uav<i>/agent); uav_id, fleet and planner are set per process.
+    mpc:
+      horizon: 2
+      input_levels: [-1.0, -0.5, 0.0, 0.5, 1.0]
+      alpha1: 0.002
+      alpha2: 1.0
+      lam: 100.0
+      cell: 2.5
+      heading_bins: 720
+    lawnmower: {lane_spacing: 60.0, capture_radius: 25.0, heading_gain: 1.0, rate_gain: 2.0}
+    planner: mpc
+    uav_id: 1
+    fleet: [1, 2, 3, 4]
+    wait_timeout: 2.0
+    extra_subscribers: 0
+    # The rosbag2 recorder (`start --record`); it also takes fleet and publish_truth.
+    output: mission_bag
+    storage: mcap
+    steps: 0
+    # The live monitor (`./uavs watch`); it also takes fleet.
+    rate: 2.0
+    check_invariant: true
+    tile_size: 50.0
+    clear: true

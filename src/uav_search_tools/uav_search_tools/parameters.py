@@ -1,0 +1,54 @@
+"""Parameters of the tools' nodes (recorder, watch), ROS-free: defaults in the
+dataclasses, meanings and ranges in DOCS (ros_params makes the descriptors)."""
+from dataclasses import dataclass
+
+from uav_search_agent.params_io import Doc
+
+
+def _check_fleet(fleet):
+    if not fleet or any(not isinstance(i, int) or i < 1 for i in fleet):
+        raise ValueError(f"fleet must be a list of UAV ids >= 1, got {list(fleet)}")
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    output: str = "mission_bag"
+    storage: str = "mcap"
+    fleet: tuple = (1, 2, 3, 4)
+    steps: int = 0
+    publish_truth: bool = True
+
+    def validate(self):
+        _check_fleet(self.fleet)
+        return self
+
+
+@dataclass(frozen=True)
+class WatchParams:
+    fleet: tuple = (1, 2, 3, 4)
+    rate: float = 2.0
+    check_invariant: bool = True
+    tile_size: float = 50.0
+    clear: bool = True
+
+    def validate(self):
+        _check_fleet(self.fleet)
+        return self
+
+
+FLEET = Doc("the UAV ids whose topics to use", "")
+RECORDER_DOCS = {
+    "output": Doc("the rosbag2 directory to create (it must not exist)", ""),
+    "storage": Doc("mcap or sqlite3", ""),
+    "fleet": FLEET,
+    "steps": Doc("the mission's steps: the recorder closes the recording and exits once it holds all of them "
+                 "(0: record until stopped)", "", 0, 10**9),
+    "publish_truth": Doc("whether the world publishes /world/ground_truth (counted when complete)", ""),
+}
+WATCH_DOCS = {
+    "fleet": FLEET,
+    "rate": Doc("refreshes per second (wall time)", "1/s", 0.01, 100.0),
+    "check_invariant": Doc("decode the latest estimates and check them on the ground truth at each refresh", ""),
+    "tile_size": Doc("the agents' estimator.tile_size", "m", 1.0, 10000.0),
+    "clear": Doc("redraw in place (ANSI); false appends one table per refresh", ""),
+}

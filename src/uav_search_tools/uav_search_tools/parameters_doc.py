@@ -1,0 +1,75 @@
+"""``parameters-doc``: docs/parameters.md, made from the parameters' defaults (the
+dataclasses) and descriptions (the DOCS tables), so that it never disagrees
+with the nodes. ``parameters-doc > docs/parameters.md`` rewrites it; a test
+checks that it is up to date."""
+import sys
+
+from uav_search_agent.agent import AgentParams
+from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams
+from uav_search_agent.params_io import flatten
+from uav_search_world.parameters import DOCS as WORLD_DOCS, WorldNodeParams
+from uav_search_world.scenario import ScenarioParams
+from uav_search_world.world import WorldParams
+
+from .parameters import RECORDER_DOCS, WATCH_DOCS, RecorderParams, WatchParams
+
+HEAD = """# Parameters
+
+Every default lives once, in a frozen dataclass; every description and range once, in the
+node package's `parameters.py`; this page is made from both (`./uavs parameters-doc >
+docs/parameters.md`, and a test checks it is up to date). The one parameter file
+`src/uav_search_tools/config/mission.yaml` writes every default down (Nav2 style: a shared
+`/**` block with the UAV model that the world and every agent load, then a block per node), and
+a test checks it against what the nodes declare. ROS parameters use dotted names
+(`-p mpc.alpha1:=0.002`). Every parameter is a start-up parameter, declared read-only with a
+descriptor: `ros2 param describe /uav1/agent mpc.alpha1` shows its description and range, and
+`ros2 param set` is refused ("Trying to set a read-only parameter"). A bad value (wrong type,
+NaN, out of range, an unknown name in a ROS-free caller) is refused at start: the node prints
+`bad parameter: <name> ...` and exits with code 2. The agents check the world's UAV model
+(`/world/mission`) against their own and refuse to fly on a mismatch, naming the parameters.
+"""
+
+
+def _value(v):
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return repr(v) if v == "" else str(v)
+
+
+def table(title, defaults, docs):
+    rows = [f"\n## {title}", "| name | default | range | meaning |", "|---|---|---|---|"]
+    for name, v in defaults.items():
+        d = docs[name]
+        rng = f"[{d.lo:g}, {d.hi:g}]" if d.lo is not None else ""
+        unit = f" ({d.unit})" if d.unit else ""
+        rows.append(f"| `{name}` | {_value(v)} | {rng} | {d.text}{unit} |")
+    return "\n".join(rows)
+
+
+def markdown():
+    agent = {**flatten(AgentNodeParams()), **flatten(AgentParams())}
+    model = {k: v for k, v in agent.items() if k.split(".")[0] in ("seeker", "dynamics", "estimator")}
+    world = {**flatten(WorldNodeParams()), **{f"scenario.{k}": v for k, v in flatten(ScenarioParams()).items()},
+             **{f"world.{k}": v for k, v in flatten(WorldParams()).items()}}
+    parts = [HEAD,
+             table("The UAV model (`/**`: world and agents)", model, AGENT_DOCS),
+             table("World node (`uav_search_world world`, block `world`)", world, WORLD_DOCS),
+             table("Agent node (`uav_search_agent agent`, one per UAV, block `/**/agent`)",
+                   {k: v for k, v in agent.items() if k not in model}, AGENT_DOCS),
+             table("Recorder node (`uav_search_tools record`, block `recorder`)", flatten(RecorderParams()),
+                   RECORDER_DOCS),
+             table("Live monitor (`uav_search_tools watch`, block `watch`)", flatten(WatchParams()), WATCH_DOCS)]
+    return "\n".join(parts) + "\n"
+
+
+def main(argv=None):
+    sys.stdout.write(markdown())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""The world node's parameters, ROS-free: the node's own (``WorldNodeParams``),
+the scenario's, the world's and the UAV model's, each described once.
+
+Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
+means and which values it takes (ros_params makes the descriptors).
+"""
+from dataclasses import dataclass
+import math
+
+from uav_search_agent.parameters import MODEL_DOCS
+from uav_search_agent.params_io import Doc
+
+from .step_loop import MODES
+
+
+@dataclass(frozen=True)
+class WorldNodeParams:
+    seed: int = 1
+    scenario_file: str = ""
+    duration: float = 600.0
+    mode: str = "lockstep"
+    control_timeout: float = 5.0
+    start_timeout: float = 60.0
+    output_dir: str = ""
+    publish_truth: bool = True
+    extra_subscribers: int = 0
+    sets_steps: tuple = (-1,)
+
+    def validate(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        for name in ("duration", "control_timeout", "start_timeout"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be a number > 0, got {getattr(self, name)}")
+        return self
+
+
+DOCS = {
+    "seed": Doc("scenario seed: obstacles, targets, UAV starts and noise", "", 0, 2**31 - 1),
+    "scenario_file": Doc("a scenario YAML (Scenario.save) instead of the seed; '' for none", ""),
+    "duration": Doc("simulated mission length", "s", 0.001, 1e6),
+    "mode": Doc("lockstep (deterministic, waits for every UAV) or realtime (period T of wall time)", ""),
+    "control_timeout": Doc("longest wait for a UAV's control, plan and estimate in a step; a UAV whose control is "
+                           "still missing then is lost-link and no longer waited for", "s", 0.001, 3600.0),
+    "start_timeout": Doc("longest wait for every agent to appear on the graph", "s", 0.001, 3600.0),
+    "output_dir": Doc("where to write scenario.yaml, metrics.jsonl, sets.jsonl and summary.json; '' for nowhere", ""),
+    "publish_truth": Doc("publish /world/ground_truth every step (monitors only)", ""),
+    "extra_subscribers": Doc("subscribers besides the agents every topic waits for before step 0 (1 with a "
+                             "recorder)", "", 0, 100),
+    "sets_steps": Doc("steps whose shared sets go to sets.jsonl (figures, verify); -1 is the last step", ""),
+    "scenario.region": Doc("X_T: [min_x, min_y, max_x, max_y]; must equal estimator.region", "m"),
+    "scenario.altitude": Doc("UAV flight altitude", "m", 1.0, 10000.0),
+    "scenario.obstacle_count": Doc("number of box obstacles", "", 0, 1000),
+    "scenario.obstacle_side": Doc("[lo, hi] of the boxes' footprint sides, uniform", "m"),
+    "scenario.obstacle_height": Doc("[lo, hi] of the boxes' heights, uniform", "m"),
+    "scenario.obstacle_spacing": Doc("least distance between two boxes", "m", 0.0, 10000.0),
+    "scenario.target_count": Doc("number of targets", "", 0, 1000),
+    "scenario.target_max_obstacle_distance": Doc("largest distance of a target from its nearest box", "m",
+                                                 0.0, 1e6),
+    "scenario.uav_count": Doc("number of UAVs, ids 1..N", "", 1, 1000),
+    "scenario.uav_start_region": Doc("[min_x, min_y, max_x, max_y] of the UAVs' start positions", "m"),
+    "scenario.max_draws": Doc("draws the generator may make before it gives up", "", 1, 10**9),
+    "world.comm_range": Doc("d^c of eq. (6): UAVs farther apart do not communicate", "m", 0.0, 1e6),
+    "world.comm_blocked_by_obstacles": Doc("a box between two UAVs cuts their link", ""),
+    **MODEL_DOCS,
+}
