@@ -4,6 +4,7 @@ order, the invariant at every step, and rejection of bad input."""
 import math
 
 import numpy as np
+import pytest
 from shapely.geometry import box
 
 from helpers import spin_until
@@ -25,7 +26,7 @@ def make_scenario(tmp_path, uavs, targets=None):
 class Graph:
     """World + agents as nodes of one executor, with monitors on their topics."""
 
-    def __init__(self, ctx, scenario_file, ids, duration, **world_overrides):
+    def __init__(self, ctx, scenario_file, ids, duration, fleet_ids=None, agent_overrides=(), **world_overrides):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
@@ -37,7 +38,9 @@ class Graph:
         self.world = WorldNode(context=ctx, parameter_overrides=params)
         self.agents = {i: AgentNode(context=ctx, namespace=f"/uav{i}",
                                     parameter_overrides=[Parameter("uav_id", value=i),
-                                                         Parameter("fleet", value=list(ids))]) for i in ids}
+                                                         Parameter("fleet", value=list(fleet_ids or ids)),
+                                                         *[Parameter(k, value=v) for k, v in agent_overrides]])
+                       for i in ids}
         self.probe = rclpy.create_node("probe", context=ctx)
         self.inbox = {i: [] for i in ids}
         self.plans_seen = []
@@ -243,4 +246,78 @@ def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path):
         assert len(render(rows, watch.metrics).splitlines()) == 4
     finally:
         watch.destroy_node()
+        g.close()
+
+
+def parse_summary_line(line):
+    """'cone 3: 123.4 m^2, 56 vertices, bounds [0, 1, 2, 3] m' -> (id, area, vertices or None, bounds)."""
+    import re
+    m = re.fullmatch(r"(?:cone|target) (\d+): ([\d.]+) m\^2(?:, (\d+) vertices)?, bounds \[([^\]]*)\] m", line)
+    assert m, line
+    return (int(m.group(1)), float(m.group(2)), None if m.group(3) is None else int(m.group(3)),
+            [float(v) for v in m.group(4).split(",")])
+
+
+def test_readable_summary_matches_the_sets_and_agents_leave_when_the_mission_ends(ros_context, tmp_path):
+    import shapely
+    from uav_search_agent.polygons import summary_of
+    from uav_search_msgs.msg import EstimateSummary, MissionState
+    uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
+    path, _ = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1, 2], duration=5.0)
+    summaries, states = [], []
+    g.probe.create_subscription(EstimateSummary, "/uav1/estimate_summary", summaries.append, 100)
+    from uav_search_agent.ros_qos import latched
+    g.probe.create_subscription(MissionState, "/world/mission", states.append, latched())
+    try:
+        g.run_to_end()
+        spin_until(g.ex, lambda: summaries and summaries[-1].step == 9 and all(a.done for a in g.agents.values())
+                   and states and states[-1].state == MissionState.FINISHED)
+        assert all(a.exit_code == 0 for a in g.agents.values())
+        assert states[-1].state == MissionState.FINISHED and states[-1].status == "completed"
+        s, est = summaries[-1], g.agents[1].agent.estimator
+        assert s.uav_id == 1 and s.targets_listed == len(est.targets) and len(s.unexplored_sets) == 8
+        union = shapely.union_all([shapely.union_all(est.unexplored.pieces[l]) for l in range(8)]).area
+        assert s.unexplored_area == pytest.approx(union, rel=1e-9)
+        for l, line in enumerate(s.unexplored_sets):
+            cone, area, n, bounds = parse_summary_line(line)
+            want_area, want_n, want_bounds = summary_of(est.unexplored.pieces[l])
+            assert cone == l + 1 and n == want_n and area == pytest.approx(want_area, abs=0.06)
+            assert bounds == pytest.approx(want_bounds, abs=1e-3 * max(1.0, max(map(abs, want_bounds))))
+        for line, (j, geom) in zip(s.target_sets, sorted(est.targets.items())):
+            tid, area, _, bounds = parse_summary_line(line)
+            assert tid == j and area == pytest.approx(geom.area, abs=0.06)
+        assert len(s.target_sets) == len(est.targets)
+    finally:
+        g.close()
+
+
+def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeout(ros_context, tmp_path):
+    """UAV 2 is on the graph but never answers (a hung agent): step 0 and step 1
+    end on control_timeout, then UAV 2 is lost-link and not waited for; UAV 1,
+    its neighbour, plans after wait_timeout at step 0 and 1 and then no longer waits."""
+    import rclpy
+    from uav_search_agent.ros_qos import STEP
+    from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
+    uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 100.0, 150.0, math.pi / 2)]
+    path, _ = make_scenario(tmp_path, uavs)
+    g = Graph(ros_context, path, [1], duration=3.0, fleet_ids=[1, 2], agent_overrides=[("wait_timeout", 0.3)],
+              control_timeout=0.6)
+    hung = rclpy.create_node("agent", namespace="/uav2", context=ros_context)
+    pubs = [hung.create_publisher(t, f"/uav2/{n}", STEP) for t, n in
+            ((ControlCommand, "control"), (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"))]
+    hung.create_subscription(Observation, "/uav2/observation", lambda m: None, STEP)
+    for n in ("inbox/estimate", "inbox/plan"):
+        hung.create_subscription(SharedEstimate if "estimate" in n else PlannedInputs, f"/uav2/{n}", lambda m: None, STEP)
+    g.ex.add_node(hung)
+    try:
+        g.run_to_end(timeout=60)
+        w = g.world
+        assert len(w.records) == 6 and all(r["invariant_violations"] == 0 for r in w.records)
+        assert w.loop.timeouts == 2 and w.loop.lost == {2}
+        assert w.summary["missed_controls"] == 6 and w.summary["lost_link"] == [2]
+        assert g.agents[1].waits_timed_out == 2           # steps 0 and 1; then 2 is no longer its neighbour
+    finally:
+        hung.destroy_node()
+        del pubs
         g.close()

@@ -1,23 +1,11 @@
-"""ROS 2 node of the world: a thin adapter around the ROS-free World, StepLoop,
-ResultsWriter and MissionStats.
-
-Topics (absolute):
-  pub /uav<i>/observation       uav_search_msgs/Observation    to UAV i only
-  sub /uav<i>/control           uav_search_msgs/ControlCommand
-  sub /uav<i>/outbox/estimate   uav_search_msgs/SharedEstimate relayed to in-range UAVs'
-  sub /uav<i>/outbox/plan       uav_search_msgs/PlannedInputs   /uav<j>/inbox/... (eq. 6)
-  pub /world/mission            uav_search_msgs/MissionState   latched: running or finished, the UAV model
-  pub /world/metrics            uav_search_msgs/MissionMetrics latched, the whole mission's history
-  pub /world/communication_graph, /world/ground_truth, /clock
-  pub /world/markers            visualization_msgs/MarkerArray (RViz, while subscribed)
-
-When a step ends is the StepLoop's business (lockstep or realtime, timeouts,
-lost-link UAVs). The metrics of step k (decoding every estimate, the
-invariant on ground truth) are computed on a worker thread while step k + 1
-runs, once the estimates of step k + 1 are relayed; each record is on disk
-as soon as it is computed.
+"""ROS 2 node of the world: a thin adapter around the ROS-free World (dynamics,
+detections, eq. 6), StepLoop (when a step ends), MetricsWorker (Fig. 5 and the
+invariant), ResultsWriter and MissionStats. Topics: docs/messages.md.
+  pub /uav<i>/observation, /uav<i>/inbox/{estimate,plan}   to UAV i only, in range
+  sub /uav<i>/control, /uav<i>/outbox/{estimate,plan}
+  pub /world/mission (latched), /world/metrics (latched, whole mission), /world/communication_graph,
+      /world/ground_truth, /clock, /world/markers (RViz, while subscribed)
 """
-from concurrent.futures import ThreadPoolExecutor
 import json
 import math
 import sys
@@ -45,14 +33,15 @@ from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
 
+from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
 from .parameters import DOCS, WorldNodeParams
-from .results import ResultsWriter, outcome, sets_row
+from .results import ResultsWriter, outcome
 from .ros_markers import world_markers
 from .ros_messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
 from .scenario import Scenario, ScenarioParams, generate
 from .step_loop import StepLoop
-from .truth import step_metrics, summarize
+from .truth import summarize
 from .world import World, WorldParams, footprint_polygon
 
 
@@ -72,11 +61,9 @@ class WorldNode(Node):
         self.writer = ResultsWriter(self.p.output_dir, self.scenario)
         self.stats = MissionStats()
         self.rejections = RejectionLog(self.get_logger().warning)
-        self.records = []
-        self.metrics_worker = ThreadPoolExecutor(max_workers=1)   # FIFO: records stay in step order
+        self.metrics = MetricsWorker(self.scenario, self.period, self.steps, self.writer, self._decode,
+                                     self._publish_metrics, self.p.sets_steps)
         self.controls, self.estimates, self.links = {}, {}, []
-        self.union_caches = {i: {} for i in self.ids}
-        self.pending_metrics = None
         self.finished = self.done = False
         self.exit_code = 0
         self.t_first_step = None
@@ -119,6 +106,10 @@ class WorldNode(Node):
         self.pub_truth = self.create_publisher(GroundTruth, "/world/ground_truth", STEP)
         self.pub_clock = self.create_publisher(Clock, "/clock", STEP)
         self.pub_markers = self.create_publisher(MarkerArray, "/world/markers", STEP)
+
+    @property
+    def records(self):
+        return self.metrics.records
 
     def reject(self, kind, reason):
         self.rejections.reject(kind, reason)       # also called from the metrics thread (GIL-atomic enough)
@@ -193,20 +184,12 @@ class WorldNode(Node):
             self.get_logger().warning(f"UAV(s) {end.newly_lost} lost-link: flown on their last input and no longer "
                                       "waited for until they send again")
         self.stats.mark("all_in")
-        self.submit_metrics()                  # the step before, if not yet
-        self.pending_metrics = (k, self.estimates, dict(self.world.states))
+        self.metrics.hold(k, self.estimates, self.world.states)     # measured once step k + 1's are relayed
         self.world.advance(dict(self.controls))
         if self.world.step_index >= self.steps:
             self.finish("completed")
         else:
             self.begin_step()
-
-    def submit_metrics(self):
-        """Hand the last step's metrics to the worker thread. Called once this
-        step's estimates are relayed, so that it does not compete with the relay."""
-        if self.pending_metrics is not None:
-            self.metrics_worker.submit(self.publish_metrics, *self.pending_metrics)
-            self.pending_metrics = None
 
     # --- incoming ----------------------------------------------------------------------
     def _current(self, kind, i, step):
@@ -272,7 +255,7 @@ class WorldNode(Node):
         self.estimates[i] = m             # decoded for the metrics once the next step is under way
         self.loop.arrive("estimate", i)
         if len(self.estimates) == len(self.ids):
-            self.submit_metrics()
+            self.metrics.release()
         self.tick_lockstep()
 
     def on_plan(self, i, raw, info=None):
@@ -298,38 +281,28 @@ class WorldNode(Node):
         self.tick_lockstep()
 
     # --- metrics and the end ----------------------------------------------------------
-    def publish_metrics(self, k, messages, states):
-        """Fig. 5 metrics from the estimates relayed at step k (pre-fusion, as the runner).
-        Runs on the metrics worker thread, one step after another."""
-        decoded = {}
-        for i, m in sorted(messages.items()):
-            try:
-                decoded[i] = estimate_from_msg(m, self.tiling, self.cone_count, self.decoder)
-            except MessageError as exc:
-                self.reject("estimate", f"UAV {i}: {exc}")
-        ids = sorted(decoded)
-        if not ids:
-            return
-        rec = step_metrics(k, self.period, [decoded[i] for i in ids], ids, self.scenario.targets,
-                           True, [self.union_caches[i] for i in ids], states)
-        self.records.append(rec)
-        self.writer.record(rec)
-        if k in self.p.sets_steps or (-1 in self.p.sets_steps and k == self.steps - 1):
-            self.writer.sets(sets_row(k, decoded))
-        self.pub_metrics.publish(metrics_msg(rec, sim_time(k, self.period)))
+    def _decode(self, i, m):
+        """UAV i's relayed estimate as an Estimate (metrics thread), None if rejected."""
+        try:
+            return estimate_from_msg(m, self.tiling, self.cone_count, self.decoder)
+        except MessageError as exc:
+            self.reject("estimate", f"UAV {i}: {exc}")
+            return None
+
+    def _publish_metrics(self, rec):
+        self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))
 
     def finish(self, status):
         """End the mission: every step's metrics, then summary.json with its status."""
         if self.finished:
             return
         self.finished = True
-        self.submit_metrics()
-        self.metrics_worker.shutdown(wait=True)       # every step's metrics are in
+        records = self.metrics.close()                 # every step's metrics are in
         wall = time.monotonic() - (self.t_first_step or self.loop.t_created)
-        summary = summarize(self.records, self.scenario, wall, self.period)
+        summary = summarize(records, self.scenario, wall, self.period)
         summary.update({"mode": self.p.mode, "missed_controls": self.loop.missed_controls,
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
-                        **self.stats.figures(len(self.records) * self.period, len(self.ids)),
+                        **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
         self.summary = self.writer.finish(outcome(summary, status))
         self.publish_mission(MissionState.FINISHED, status)
