@@ -31,5 +31,6 @@ setup(
         "montecarlo = uav_search_tools.montecarlo:main",
         "record = uav_search_tools.recorder_node:main",
         "watch = uav_search_tools.watch_node:main",
+        "keys = uav_search_tools.keys:main",
     ]},
 )
