@@ -4,6 +4,7 @@ import itertools
 import os
 import stat
 
+import numpy as np
 import pytest
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
@@ -68,6 +69,13 @@ def test_verify_rejects_every_change(fleet, change, reason):
     assert "\n" not in str(exc.value)
 
 
+def test_numpy_ids_and_steps_are_integers_too(fleet):
+    signers, verifier = fleet
+    sig = signers[2].sign("plan", np.uint64(9), b"p")
+    verifier.verify("plan", np.uint32(2), np.uint64(9), b"p", sig)
+    verifier.verify("plan", 2, 9, b"p", sig)
+
+
 def test_verify_rejects_another_mission(fleet):
     signers, verifier = fleet
     other = Verifier(verifier.public_keys, "m2")
@@ -112,6 +120,15 @@ def test_keystore_is_not_overwritten_unless_forced(tmp_path):
     assert read_mission_id(d) == "second"
     assert sorted(load_verifier(d).public_keys) == [0, 1]          # the old UAV 2 key is gone
     assert open(os.path.join(d, "public", "1.pub"), "rb").read() != before
+
+
+def test_a_partial_keystore_is_not_overwritten_unless_forced(tmp_path):
+    os.makedirs(tmp_path / "public")
+    (tmp_path / "public" / "7.pub").write_bytes(b"x" * 32)
+    with pytest.raises(KeystoreError, match="exists"):
+        create_keystore(str(tmp_path), [1])
+    create_keystore(str(tmp_path), [1], force=True)
+    assert not (tmp_path / "public" / "7.pub").exists()
 
 
 @pytest.mark.parametrize("ids", [[], [0], [1, 1], [True], ["1"], [2**32]])

@@ -17,6 +17,7 @@ Keystore (SROS2-like folder):
     <dir>/public/<id>.pub    raw 32-byte public key of each participant (0 = world)
     <dir>/private/<id>.key   raw 32-byte private key, mode 0600 (folder 0700)
 """
+import numbers
 import os
 import secrets
 import stat
@@ -58,10 +59,14 @@ def _label(name, value):
     return len(data).to_bytes(1, "big") + data
 
 
+def _is_int(value):
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
 def _uint(name, value, top, width):
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
+    if not _is_int(value) or not 0 <= value <= top:
         raise ValueError(f"{name} must be an integer in [0, {top}], got {value!r}")
-    return value.to_bytes(width, "big")
+    return int(value).to_bytes(width, "big")
 
 
 def signed_bytes(kind, mission_id, sender, step, payload):
@@ -94,7 +99,7 @@ class Verifier:
 
     def verify(self, kind, sender, step, payload, signature):
         """Return None or raise SignatureError (unknown sender, wrong length, bad signature)."""
-        key = self.public_keys.get(sender) if isinstance(sender, int) and not isinstance(sender, bool) else None
+        key = self.public_keys.get(int(sender)) if _is_int(sender) else None
         if key is None:
             raise SignatureError(f"unknown sender id {sender!r}")
         try:
@@ -135,7 +140,7 @@ def create_keystore(directory, uav_ids, mission_id=None, force=False):
     Refuses (KeystoreError) to overwrite an existing keystore unless ``force``.
     """
     ids = list(uav_ids)
-    if not ids or any(isinstance(i, bool) or not isinstance(i, int) or not 1 <= i <= MAX_ID for i in ids):
+    if not ids or any(not _is_int(i) or not 1 <= i <= MAX_ID for i in ids):
         raise KeystoreError(f"uav ids must be integers in [1, {MAX_ID}], got {ids!r}")
     if len(set(ids)) != len(ids):
         raise KeystoreError(f"uav ids must be distinct, got {ids!r}")
@@ -144,9 +149,11 @@ def create_keystore(directory, uav_ids, mission_id=None, force=False):
         _label("mission_id", mission_id)
     except ValueError as exc:
         raise KeystoreError(str(exc)) from None
-    if os.path.exists(os.path.join(directory, "mission_id")) and not force:
-        raise KeystoreError(f"keystore {directory} exists; pass force=True (--force) to overwrite it")
     public, private = os.path.join(directory, "public"), os.path.join(directory, "private")
+    found = os.path.exists(os.path.join(directory, "mission_id")) or any(
+        os.path.isdir(d) and os.listdir(d) for d in (public, private))
+    if found and not force:
+        raise KeystoreError(f"keystore {directory} exists; pass force=True (--force) to overwrite it")
     if force:
         for folder in (public, private):
             for name in os.listdir(folder) if os.path.isdir(folder) else ():
@@ -154,7 +161,7 @@ def create_keystore(directory, uav_ids, mission_id=None, force=False):
     os.makedirs(public, exist_ok=True)
     os.makedirs(private, mode=0o700, exist_ok=True)
     os.chmod(private, 0o700)
-    for i in [WORLD_ID] + ids:
+    for i in [WORLD_ID] + [int(i) for i in ids]:
         key = Ed25519PrivateKey.generate()
         _write_private(os.path.join(private, f"{i}.key"), _raw_private(key))
         with open(os.path.join(public, f"{i}.pub"), "wb") as f:
@@ -214,8 +221,9 @@ def load_verifier(directory):
 
 def load_signer(directory, own_id):
     """The Signer of participant ``own_id``; refuses a missing or group/other-readable key."""
-    if isinstance(own_id, bool) or not isinstance(own_id, int) or not 0 <= own_id <= MAX_ID:
+    if not _is_int(own_id) or not 0 <= own_id <= MAX_ID:
         raise KeystoreError(f"own id must be an integer in [0, {MAX_ID}], got {own_id!r}")
+    own_id = int(own_id)
     path = os.path.join(directory, "private", f"{own_id}.key")
     try:
         mode = os.stat(path).st_mode
