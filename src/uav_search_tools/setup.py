@@ -32,5 +32,6 @@ setup(
         "record = uav_search_tools.recorder_node:main",
         "watch = uav_search_tools.watch_node:main",
         "parameters-doc = uav_search_tools.parameters_doc:main",
+        "keys = uav_search_tools.keys:main",
     ]},
 )
