@@ -128,6 +128,25 @@ def test_malformed_polygon_payload_is_rejected(corrupt, reason):
         mc.polygon_set_from_msg(msg, (0, 0, 300, 300))
 
 
+def _round_trip_by_name(cls, sent):
+    """``sent`` (built by the project's own builders) serialised with its type support
+    and read back with the class found by name: same type, every field equal, and
+    ``sent`` differs from a default message, so that equality says something."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    assert type(sent) is cls, f"{type(sent).__module__}.{type(sent).__name__} is not {cls}"
+    back = deserialize_message(serialize_message(sent), cls)
+    fields = list(cls.get_fields_and_field_types())
+    assert not all(_same(getattr(sent, f), getattr(cls(), f)) for f in fields), "the sample is a default message"
+    for f in fields:
+        assert _same(getattr(back, f), getattr(sent, f)), f
+
+
+def _same(a, b):
+    if isinstance(a, (np.ndarray, array.array)) or isinstance(b, (np.ndarray, array.array)):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    return a == b
+
+
 def test_interfaces_are_in_the_ament_index_and_import_by_name():
     from ament_index_python import get_resource, get_resources
     assert "uav_search_msgs" in get_resources("packages")
@@ -138,8 +157,8 @@ def test_interfaces_are_in_the_ament_index_and_import_by_name():
         # what `ros2 topic echo` does with "uav_search_msgs/msg/<Name>"
         pkg, kind, typ = f"uav_search_msgs/msg/{name}".split("/")
         cls = getattr(importlib.import_module(f"{pkg}.{kind}"), typ)
-        assert cls.__name__ == name
         cls.__import_type_support__()              # what a subscriber created from the name does
         assert cls._TYPE_SUPPORT is not None
+        _round_trip_by_name(cls, sample(name))
     for pkg in ("uav_search_agent", "uav_search_world", "uav_search_tools"):
         assert pkg in get_resources("packages")
