@@ -19,9 +19,25 @@ def test_paper_cones_have_the_papers_generators():
     assert np.allclose(cones[0].generators[0], [1 / math.sqrt(2), -1 / math.sqrt(2), 0.0])
     assert np.allclose(cones[0].generators[3], [1 / (2 * math.sqrt(2)), -1 / (2 * math.sqrt(2)), math.sqrt(3) / 2])
     assert np.allclose(cones[4].generators[2], [0, 0, 1])
-    # orientation (9): mean of the generators, normalised
-    g = cones[0].generators
-    assert np.allclose(cones[0].orientation, g.sum(0) / np.linalg.norm(g.sum(0)))
+
+def test_cone_orientations_by_hand():
+    """Eq. (9), v^c_l = (sum of the generators) / its norm, from the paper's generators.
+
+    Cone 1 (low, east): (1/sqrt2)(1, -1, 0), (1/sqrt2)(1, 1, 0), and at elevation pi/3
+    (cos pi/3 = 1/2) (1/(2 sqrt2))(1, +-1, 0) + (0, 0, sqrt3/2).
+      sum = (2/sqrt2 + 2/(2 sqrt2), 0, 2 sqrt3/2) = (3/sqrt2, 0, sqrt3); |sum|^2 = 9/2 + 3 = 15/2
+      v^c_1 = (sqrt(9/15), 0, sqrt(6/15)) = (sqrt 0.6, 0, sqrt 0.4) = (0.7745967, 0, 0.6324555).
+    Cone 5 (high, east): the two elevated generators and v9 = (0, 0, 1).
+      sum = (2/(2 sqrt2), 0, sqrt3 + 1) = (0.7071068, 0, 2.7320508);
+      |sum|^2 = 1/2 + (1 + sqrt3)^2 = 4.5 + 2 sqrt3 = 7.9641016, |sum| = 2.8220740
+      v^c_5 = (0.7071068 / 2.8220740, 0, 2.7320508 / 2.8220740) = (0.2505628, 0, 0.9681003).
+    Cones 2, 3 (and 6, 7) are the same turned by pi/2, pi: north and west.
+    """
+    cones = paper_cones()
+    assert cones[0].orientation == pytest.approx([0.7745967, 0.0, 0.6324555], abs=1e-7)
+    assert cones[4].orientation == pytest.approx([0.2505628, 0.0, 0.9681003], abs=1e-7)
+    assert cones[1].orientation == pytest.approx([0.0, 0.7745967, 0.6324555], abs=1e-7)
+    assert cones[6].orientation == pytest.approx([-0.2505628, 0.0, 0.9681003], abs=1e-7)
 
 
 def test_cones_partition_the_upper_half_space():
