@@ -11,6 +11,7 @@ import pytest
 import shapely
 
 from test_ros_run import resolve
+from uav_search_agent.polygons import members
 
 DURATION = 10.0      # s, 20 steps
 
@@ -27,7 +28,6 @@ def short_run(tmp_path_factory):
 def test_map_figure_draws_the_mission(short_run, tmp_path):
     from uav_search_tools import figures
     from uav_search_tools.mission_data import load
-    from uav_search_world.visibility import ground_shadows
     out, records, mission = short_run
     data = load(out)
     fig, content = figures.map_figure(data, uav=2, step=15)
@@ -41,16 +41,51 @@ def test_map_figure_draws_the_mission(short_run, tmp_path):
         line = next(l for l in left.lines if l.get_gid() == f"track{i}")
         assert np.allclose(np.column_stack(line.get_data()), want)
     pos = records[15]["uav_states"]["2"][:3]
-    assert content["occluded_area"] == pytest.approx(ground_shadows(pos, data.obstacles, data.region).area)
+    # the occluded area against ground sampled every metre, each point's sight line tested on its own
+    assert content["occluded_area"] == pytest.approx(sampled_hidden_area(pos, data.obstacles, data.region), rel=5e-3)
     filled = [l for l in left.lines if l.get_marker() == "o" and l.get_markerfacecolor() != "none"]
     assert len(filled) == len(set(records[15]["detected_target_ids"])) > 0
-    xbar = shapely.union_all(data.sets[15][2]["unexplored"])
-    assert content["unexplored_area"] == pytest.approx(xbar.area)
+    # phi(union of the Xbar_l) as 90000 minus what is left of X_T once every piece of every Xbar_l is cut out
+    rest = shapely.box(*data.region)
+    for g in data.sets[15][2]["unexplored"]:
+        for piece in members(g):
+            rest = rest.difference(piece)
+    assert content["unexplored_area"] == pytest.approx(90000.0 - rest.area, rel=1e-9, abs=1e-6)
     assert 0 < sum(g.area for g in data.sets[15][2]["unexplored"]) < 8 * 90000     # some ground seen
     assert {p.get_gid() for p in right.patches} >= {"unexplored"} | {f"target_set{j}" for j in content["target_sets"]}
     png, svg = figures.save(fig, str(tmp_path / "map"))
     assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     assert all(f'id="obstacle{k}"' in open(svg).read() for k in range(7))
+
+
+def sampled_hidden_area(pos, boxes, region, cell=1.0):
+    """Ground hidden from ``pos``, counted on cell centres: the sight line from a ground
+    point g to pos crosses the box (height h) iff its part below h, the 2-D segment
+    g -> g + min(h, z) / z (pos - g), meets the box's footprint."""
+    x0, y0, x1, y1 = region
+    gx, gy = np.meshgrid(np.arange(x0 + cell / 2, x1, cell), np.arange(y0 + cell / 2, y1, cell))
+    g = np.column_stack([gx.ravel(), gy.ravel()])
+    p = np.asarray(pos, dtype=float)
+    hidden = np.zeros(len(g), dtype=bool)
+    for bx0, by0, bx1, by1, h in boxes:
+        low = g + min(h, p[2]) / p[2] * (p[:2] - g)
+        hidden |= shapely.intersects(shapely.linestrings(np.stack([g, low], axis=1)), shapely.box(bx0, by0, bx1, by1))
+    return hidden.sum() * cell * cell
+
+
+@pytest.mark.parametrize("pos, height, area", [
+    # UAV above the centre of the box [100,140]^2: a top corner c projects to p + z / (z - h) (c - p)
+    ((120.0, 120.0, 100.0), 50.0, 80.0 ** 2),      # factor 2: [80,160]^2
+    ((120.0, 120.0, 100.0), 75.0, 160.0 ** 2),     # factor 4: [40,200]^2
+    # from (0, 120): top projected to [200,280] x [80,160]; hull with the footprint =
+    # trapezoid x in [100,200] (widths 40 -> 80): 6000, plus the 80 x 80 square: 12400
+    ((0.0, 120.0, 100.0), 50.0, 12400.0),
+])
+def test_ground_shadow_of_one_box_by_hand(pos, height, area):
+    from uav_search_world.visibility import ground_shadows
+    boxes = np.array([[100.0, 100.0, 140.0, 140.0, height]])
+    assert ground_shadows(pos, boxes, (0.0, 0.0, 300.0, 300.0)).area == pytest.approx(area)
+    assert sampled_hidden_area(pos, boxes, (0.0, 0.0, 300.0, 300.0)) == pytest.approx(area, rel=5e-3)
 
 
 def test_curves_are_the_mean_and_rms_of_the_runs_metrics(short_run):
