@@ -2,11 +2,14 @@
 import math
 
 import numpy as np
+import pytest
 import shapely
+from shapely.geometry import box
 
 from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.dynamics import UavState
 from uav_search_agent.mpc import UnexploredRaster
+from uav_search_agent.polygons import EMPTY
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 
 
@@ -33,3 +36,122 @@ def test_planner_turns_toward_unexplored_ground():
     agent.state = UavState(20.0, 150.0, 100.0, heading=math.pi / 2)
     seq = agent.plan()
     assert len(seq) == 2 and seq[0] < 0
+
+
+# --- eqs. (24) and (27) on hand-made sets -------------------------------------------------
+# The score's raster has 2.5 m cells whose centres are at 1.25 + 2.5 k on both axes.
+
+ME = UavState(100.0, 150.0, 100.0, heading=0.0)        # UAV 2, flying east
+WEST_LOW = 2                                            # cone 3 (index 2): seen from the west, v = (-sqrt .6, 0, sqrt .4)
+
+
+def planner_with(sets_by_cone):
+    """UAV 2's planner, its Xbar_l = the given sets (all others empty)."""
+    agent = Agent(2, AgentParams())
+    sets = agent.estimator.unexplored
+    sets.pieces[:] = EMPTY
+    for l, g in sets_by_cone.items():
+        sets.pieces[l] = shapely.normalize(shapely.intersection(sets.tiling.boxes, g))
+    return agent.planner, sets
+
+
+def test_neighbour_plan_removes_what_it_will_see_eq24():
+    """The only unexplored patch, [170,180] x [145,155] in cone 3 (16 cells, 100 m^2), lies
+    55-80 m ahead of UAV 2 and 55-80 m ahead, 15-25 m to the right, of UAV 1 flying east
+    from (100, 170): UAV 1 sees it through cone 3 at k+1 and k+2 (elevation 51-62 deg,
+    below the 60-67.8 deg low/high boundary). Without UAV 1's plan every sequence of
+    UAV 2 scores the patch's 100 m^2; with it nothing is left: areas 0, no x*_l, and
+    plan() returns the zero input."""
+    planner, sets = planner_with({WEST_LOW: box(170, 145, 180, 155)})
+    alone = planner.predicted_unexplored(sets)
+    assert alone.sum() == 16
+    assert all(a[WEST_LOW] == 100.0 and a.sum() == 100.0 for _, _, a in planner.candidates(ME, alone))
+    neighbour = [(UavState(100.0, 170.0, 100.0, heading=0.0), (0.0, 0.0))]
+    after = planner.predicted_unexplored(sets, neighbour)
+    assert after.sum() == 0
+    assert all(a.sum() == 0.0 for _, _, a in planner.candidates(ME, after))
+    assert len(planner._farthest_points(after.reshape(8, -1))[0]) == 0
+    assert planner.plan(ME, sets, neighbour) == (0.0, 0.0)
+    assert sets.areas()[WEST_LOW] == pytest.approx(100.0)       # (24) is a prediction: Xbar itself is kept
+
+
+def test_neighbour_plan_removes_only_the_cone_it_sees_through_eq24():
+    """The patch in cones 3 and 7 (index 6, west high). UAV 1 flying east from (168, 150) is
+    at x = 176.3 and 184.6 at k+1, k+2: what it sees of the patch is at most 4 m ahead of
+    it, from almost overhead (elevation > 85 deg), through the high cones only. F_{n,l} is
+    per cone: cone 7 loses those cells, cone 3 keeps all 16."""
+    patch = box(170, 145, 180, 155)
+    planner, sets = planner_with({WEST_LOW: patch, 6: patch})
+    neighbour = [(UavState(168.0, 150.0, 100.0, heading=0.0), (0.0, 0.0))]
+    after = planner.predicted_unexplored(sets, neighbour).reshape(8, -1)
+    assert after[WEST_LOW].sum() == 16
+    assert 0 < after[6].sum() < 16
+
+
+def test_aim_point_and_turn_follow_the_neighbours_prediction_eq24_27():
+    """Cone 3 holds P1 = [170,180]x[145,155] plus the cell [167.5,170]x[150,152.5] (17 cells,
+    106.25 m^2, all ahead of UAV 2), and P2 = the cell [250,252.5]x[20,22.5] far to the
+    south-east, out of reach. x*_3 = argmax x . v_3 = the westmost cell centre.
+    Without UAV 1's plan: x*_3 = (168.75, 151.25), every sequence sees 106.25 m^2.
+    With it (P1 predicted seen): x*_3 = (251.25, 21.25), no area term is left, and the
+    score is -alpha1 |x* - aim| - alpha2 v^F . v_3: a right turn brings the aim point
+    x + 100 v^F toward P2 (about 0.002 per m, a few m), and costs at most
+    alpha2 * 0.296 (1 - cos 0.08) = 0.001 in orientation, so the hardest right turn wins."""
+    p1 = shapely.union_all([box(170, 145, 180, 155), box(167.5, 150, 170, 152.5)])
+    planner, sets = planner_with({WEST_LOW: shapely.union_all([p1, box(250, 20, 252.5, 22.5)])})
+    alone = planner.predicted_unexplored(sets)
+    cones, points = planner._farthest_points(alone.reshape(8, -1))
+    assert list(cones) == [WEST_LOW] and points.tolist() == [[168.75, 151.25, 0.0]]
+    assert all(a[WEST_LOW] == 106.25 for _, _, a in planner.candidates(ME, alone))
+    neighbour = [(UavState(100.0, 170.0, 100.0, heading=0.0), (0.0, 0.0))]
+    after = planner.predicted_unexplored(sets, neighbour)
+    cones, points = planner._farthest_points(after.reshape(8, -1))
+    assert list(cones) == [WEST_LOW] and points.tolist() == [[251.25, 21.25, 0.0]]
+    low = -planner.dynamics.input_bound
+    assert planner.plan(ME, sets, neighbour) == (low, low)
+    assert planner.plan(ME, sets)[0] > low
+
+
+def test_farthest_points_along_the_cone_orientations_eq27():
+    """x*_l = argmax over Xbar^P_l of x . v^c_l (on cell centres).
+    Cones 3 and 7 (west, v_x < 0, v_y = 0): [200,210]x[40,50] plus the cell
+    [195,197.5]x[45,47.5] sticking out west -> its centre (196.25, 46.25), the only one with x < 200.
+    Cone 2 (north, v_y > 0, v_x = 0): [100,110]^2 plus the cell [105,107.5]x[110,112.5]
+    sticking out north -> (106.25, 111.25). Empty cones have no x*."""
+    west = shapely.union_all([box(200, 40, 210, 50), box(195, 45, 197.5, 47.5)])
+    north = shapely.union_all([box(100, 100, 110, 110), box(105, 110, 107.5, 112.5)])
+    planner, sets = planner_with({1: north, 2: west, 6: west})
+    cones, points = planner._farthest_points(planner.predicted_unexplored(sets).reshape(8, -1))
+    assert list(cones) == [1, 2, 6]
+    assert points.tolist() == [[106.25, 111.25, 0.0], [196.25, 46.25, 0.0], [196.25, 46.25, 0.0]]
+
+
+def test_score_by_hand_eq27():
+    """J_l = area_l - alpha1 |x*_l - (x + lambda v^F)| - alpha2 v^F . v^c_l, alpha1 = 0.002,
+    alpha2 = 1, lambda = 100.
+    v^F at heading 0 is the seeker axis (the four corners are symmetric about it):
+    (cos 3pi/8, 0, -sin 3pi/8) = (0.3826834, 0, -0.9238795).
+    Leaf A ends at (100, 100, 100), heading 0: aim = (138.26834, 100, 7.61205).
+      cone 3, x* = (196.25, 46.25, 0), area 12.5:
+        |x* - aim| = |(57.98166, -53.75, -7.61205)| = sqrt(3361.873 + 2889.063 + 57.943) = 79.42845
+        v^F . v_3 = 0.3826834 (-0.7745967) + (-0.9238795) 0.6324555 = -0.8807377
+        J = 12.5 - 0.1588569 + 0.8807377 = 13.2218808
+      cone 2, x* = (106.25, 111.25, 0), area 0:
+        |(-32.01834, 11.25, -7.61205)| = sqrt(1025.174 + 126.5625 + 57.943) = 34.78046
+        v^F . v_2 = -0.9238795 * 0.6324555 = -0.5843122;  J = -0.0695609 + 0.5843122 = 0.5147513
+    Leaf B ends at the same point, heading pi: v^F = (-0.3826834, 0, -0.9238795), aim = (61.73166, 100, 7.61205).
+      cone 3: |(134.51834, -53.75, -7.61205)| = 145.05927; v^F . v_3 = 0.2964255 - 0.5843122 = -0.2878867
+        J = 12.5 - 0.2901185 + 0.2878867 = 12.4977682
+      cone 2: |(44.51834, 11.25, -7.61205)| = 46.54448; J = -0.0930890 + 0.5843122 = 0.4912232
+    The best is leaf A (13.22 > 12.50)."""
+    planner, _ = planner_with({})
+    cones = np.array([1, 2])
+    points = np.array([[106.25, 111.25, 0.0], [196.25, 46.25, 0.0]])
+    area = np.zeros(8)
+    area[2] = 12.5
+    leaves = [((0.0, 0.0), UavState(100.0, 100.0, 100.0, heading=0.0), area),
+              ((0.15, 0.15), UavState(100.0, 100.0, 100.0, heading=math.pi), area)]
+    j = planner.scores(leaves, cones, points)
+    assert j == pytest.approx(np.array([[0.5147513, 13.2218808], [0.4912232, 12.4977682]]), abs=1e-5)
+    assert planner._best_leaf(leaves, cones, points) == 0
+    assert planner._best_leaf(leaves[::-1], cones, points) == 1

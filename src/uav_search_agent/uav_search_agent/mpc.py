@@ -177,19 +177,23 @@ class SmMpcPlanner:
 
     def plan(self, state, unexplored, neighbour_plans=()):
         """Best input sequence. neighbour_plans: [(start_state, inputs)] of N^C_{i,k}."""
-        self.raster.sync(unexplored)
-        flat = self.raster.masks.copy().reshape(-1)
-        for start, inputs in neighbour_plans:                         # eq. (24)
-            for s in rollout(start, inputs, self.dynamics):
-                flat[self.seen_cells(s)] = False
+        flat = self.predicted_unexplored(unexplored, neighbour_plans)
         cones, points = self._farthest_points(flat.reshape(len(self.cones), -1))
         if not len(cones):
             return tuple(0.0 for _ in range(self.params.horizon))
-        self._scratch = np.zeros(flat.shape, dtype=bool)
-        leaves = []
-        self._search(state, (), np.zeros(len(self.cones)), flat, leaves)
+        leaves = self.candidates(state, flat)
         best = self._best_leaf(leaves, cones, points)
         return tuple(float(u) for u in leaves[best][0])
+
+    def predicted_unexplored(self, unexplored, neighbour_plans=()):
+        """Xbar^P_{i,l,k+h+} as the flat raster: the Xbar_l minus the neighbours'
+        predicted footprints F_{n,l}(x^{u,P}_{n,k+1..k+h}), eq. (24)."""
+        self.raster.sync(unexplored)
+        flat = self.raster.masks.copy().reshape(-1)
+        for start, inputs in neighbour_plans:
+            for s in rollout(start, inputs, self.dynamics):
+                flat[self.seen_cells(s)] = False
+        return flat
 
     def _farthest_points(self, flat_masks):
         """x*_l: the unexplored cell farthest along v^c_l, for every non-empty cone l.
@@ -211,6 +215,15 @@ class SmMpcPlanner:
                 cones.append(l)
                 points.append((r.gx[k], r.gy[k], 0.0))
         return np.array(cones, dtype=int), np.array(points, dtype=float).reshape(-1, 3)
+
+    def candidates(self, state, flat):
+        """(sequence, end state, areas) for every sequence of U_0 x ... x U_{h-1};
+        areas[l] = phi(Xbar^P_l cap union_kappa F_{i,l}(x^P_{k+kappa})), the first
+        term of eq. (27), with Xbar^P the flat raster ``flat``."""
+        self._scratch = np.zeros(flat.shape, dtype=bool)
+        leaves = []
+        self._search(state, (), np.zeros(len(self.cones)), flat, leaves)
+        return leaves
 
     def _search(self, state, prefix, area, flat, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
@@ -234,6 +247,11 @@ class SmMpcPlanner:
 
     def _best_leaf(self, leaves, cones, points):
         """Index of the sequence with the largest max_l J_l, eq. (27); the first on ties."""
+        return int(np.argmax(self.scores(leaves, cones, points).max(axis=1)))
+
+    def scores(self, leaves, cones, points):
+        """J_l, eq. (27), per leaf (sequence, end state, areas) and per cone in ``cones``
+        (x*_l in ``points``)."""
         p = self.params
         heading = np.array([s.heading for _, s, _ in leaves])
         bx, by, bz = fov_orientation(0.0, self.seeker)
@@ -242,5 +260,4 @@ class SmMpcPlanner:
         aim = np.array([s.position for _, s, _ in leaves]) + p.lam * vf
         area = np.array([a for _, _, a in leaves])[:, cones]
         dist = np.linalg.norm(points[None, :, :] - aim[:, None, :], axis=2)
-        j = area - p.alpha1 * dist - p.alpha2 * (vf @ self.orient[cones].T)
-        return int(np.argmax(j.max(axis=1)))
+        return area - p.alpha1 * dist - p.alpha2 * (vf @ self.orient[cones].T)
