@@ -10,6 +10,7 @@ from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.dynamics import UavState
 from uav_search_agent.mpc import UnexploredRaster
 from uav_search_agent.polygons import EMPTY
+from uav_search_agent.seeker import ConeGeometry, SeekerParams
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 
 
@@ -86,6 +87,34 @@ def test_neighbour_plan_removes_only_the_cone_it_sees_through_eq24():
     after = planner.predicted_unexplored(sets, neighbour).reshape(8, -1)
     assert after[WEST_LOW].sum() == 16
     assert 0 < after[6].sum() < 16
+
+
+def test_neighbour_footprints_are_the_predicted_ones_eq24():
+    """(24) removes F_{n,l}(x^P_{n,k+1..k+h}), not the footprint at k. The cell
+    [192.5,195]x[147.5,150] is at (93.75, 48.75) from UAV 1 at (100, 100) heading east:
+    inside its footprint's far left corner at k (left edge at y = 38.27 + 0.1585 x = 53.1
+    there, far edge 100 m ahead), seen through cone 3 (x_n - x = (-93.75, -48.75, 100):
+    azimuth 207 deg, elevation 44 deg). Flying straight, UAV 1 still sees it at k+1 (8.3 m
+    further east): removed. Turning right at the yaw-rate bound (0.3 rad/s, heading
+    -0.15 then -0.3 rad), the far left corner swings about 15 m south at k+1: the cell is
+    outside both predicted footprints and stays in Xbar^P."""
+    cell = box(192.5, 147.5, 195, 150)
+    planner, sets = planner_with({WEST_LOW: cell})
+    straight = UavState(100.0, 100.0, 100.0, heading=0.0)
+    turning = UavState(100.0, 100.0, 100.0, heading=0.0, yaw_rate=-0.3)
+    geometry, seeker = ConeGeometry(), SeekerParams()
+    for s in (straight, turning):                                    # both see it at k
+        assert geometry.cone_footprints(s, seeker)[1][WEST_LOW].covers(cell)
+    u = -planner.dynamics.input_bound
+    assert planner.predicted_unexplored(sets, [(straight, (u, u))]).sum() == 0
+    assert planner.predicted_unexplored(sets, [(turning, (u, u))]).sum() == 1
+    # and it removes what is seen at k+h only: the cell [210,212.5]x[100,102.5], 111.25 m
+    # straight ahead of UAV 1 (cone 3, elevation 42 deg), is beyond the far edge (100 m
+    # ahead) at k and k+1 (x = 208.3) and inside it at k+2 (x = 216.6)
+    planner, sets = planner_with({WEST_LOW: box(210, 100, 212.5, 102.5)})
+    assert not geometry.cone_footprints(straight, seeker)[1][WEST_LOW].intersects(box(210, 100, 212.5, 102.5))
+    assert planner.predicted_unexplored(sets, [(straight, (0.0,))]).sum() == 1
+    assert planner.predicted_unexplored(sets, [(straight, (0.0, 0.0))]).sum() == 0
 
 
 def test_aim_point_and_turn_follow_the_neighbours_prediction_eq24_27():
