@@ -57,6 +57,7 @@ class SetMembershipEstimator:
         self.unexplored = TiledSets.full(self.tiling, cone_count, max_vertices=params.max_vertices,
                                          tolerance=params.simplify_tolerance)
         self.targets = {}
+        self._region = box(*params.region)                         # X_T, holds every target
 
     # --- measurements, Sec. IV-A -------------------------------------------------
     def measurement_box(self, measurement):
@@ -120,8 +121,13 @@ class SetMembershipEstimator:
         return sum(x.area for x in self.targets.values()) + float(self.unexplored.areas().sum()) / self.cone_count
 
     def _tidy(self, geom):
-        """Polygonal part, sound outer simplification above the vertex cap, normal form."""
+        """Polygonal part, sound outer simplification above the vertex cap, normal form.
+        A simplified set is clipped to X_T (it may have grown past it; every target is
+        in X_T), as receivers refuse sets outside the region."""
         geom = polygonal(geom)
         if geom.is_empty:
             return EMPTY
-        return shapely.normalize(outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance))
+        out = outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance)
+        if out is not geom:
+            out = polygonal(out.intersection(self._region))
+        return shapely.normalize(out)
