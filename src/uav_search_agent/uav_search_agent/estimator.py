@@ -24,7 +24,7 @@ class EstimatorParams:
     noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
     tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
     max_vertices: int = 250                    # per piece, before outer simplification
-    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by < 3x this
+    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by <= 5x this (mitre corners)
 
     def validate(self):
         x0, y0, x1, y1 = self.region
