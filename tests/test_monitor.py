@@ -164,18 +164,26 @@ def test_verify_passes_the_untampered_recording(recorded, capsys):
     assert code == 0 and "verify: 1 steps, 10 targets, 0 violations" in out, out
 
 
-def test_verify_fails_when_a_detectable_cones_set_loses_a_target(recorded, tmp_path, scenario, capsys):
+@pytest.mark.parametrize("whole", [False, True], ids=["piece", "whole-set"])
+def test_verify_fails_when_a_detectable_cones_set_loses_a_target(recorded, tmp_path, scenario, capsys, whole):
+    """The piece around the target cut out of Xbar_l, or the whole Xbar_l recorded empty."""
     uav, t, ok, _ = _unlisted(recorded, scenario)
     hole = box(t.x - 1.0, t.y - 1.0, t.x + 1.0, t.y + 1.0)
 
     def edit(rec):
         sets = rec["uavs"][uav]["unexplored"]
         assert shapely.from_wkb(bytes.fromhex(sets[ok[0] - 1])).covers(shapely.Point(t.x, t.y))
-        sets[ok[0] - 1] = _cut(sets[ok[0] - 1], hole)
+        sets[ok[0] - 1] = "" if whole else _cut(sets[ok[0] - 1], hole)
     code, out = _verify(_tampered(recorded, tmp_path, edit), capsys)
     assert code == 1, out
-    assert f"step 3: UAV {uav}, target {t.target_id}: unlisted target outside Xbar for cones [{ok[0]}]" in out
-    assert "1 violations" in out
+    # the whole set empty also loses every other unlisted target detectable from that cone
+    sets = _recorded_sets(recorded)["uavs"][uav]
+    before = shapely.from_wkb(bytes.fromhex(sets["unexplored"][ok[0] - 1]))
+    lost = [o.target_id for o in scenario.targets if str(o.target_id) not in sets["targets"]
+            and o.detectable_cones[ok[0] - 1] and before.covers(shapely.Point(o.x, o.y))] if whole else [t.target_id]
+    assert t.target_id in lost
+    want = [f"step 3: UAV {uav}, target {j}: unlisted target outside Xbar for cones [{ok[0]}]" for j in lost]
+    assert out.splitlines() == want + [f"verify: 1 steps, 10 targets, {len(lost)} violations"]
 
 
 def test_verify_passes_when_the_removed_piece_covers_no_target(recorded, tmp_path, scenario, capsys):
