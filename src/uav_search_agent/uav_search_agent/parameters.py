@@ -46,7 +46,7 @@ MODEL_DOCS = {
                                  "must be the measurement +- this", "m"),
     "estimator.tile_size": Doc("storage tiling of the unexplored sets (exact, a speed setting)", "m", 1.0, 10000.0),
     "estimator.max_vertices": Doc("vertices per piece before the outer simplification", "", 16, 100000),
-    "estimator.simplify_tolerance": Doc("outer simplification tolerance (a piece grows by < 3x this)", "m",
+    "estimator.simplify_tolerance": Doc("outer simplification tolerance (a piece grows by at most 5x this: the 2x buffer's mitre corners reach 4x)", "m",
                                         1e-6, 10.0),
 }
 
