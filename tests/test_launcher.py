@@ -43,9 +43,9 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
         assert "WARN" not in log.read_text(), log.read_text()
 
 
-def _start(out, **popen):
-    return subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", "600", "--out", str(out)],
-                            start_new_session=True, **popen)
+def _start(out, *extra, duration=600, **popen):
+    return subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", str(duration), "--out", str(out),
+                             *extra], start_new_session=True, **popen)
 
 
 def _children_once_up(out, p, steps=3):
@@ -98,11 +98,28 @@ def test_interrupt_twice_stops_every_process_and_keeps_the_results(tmp_path):
     assert "mission interrupted (FAILED)" in stdout
 
 
-def test_a_crashed_node_stops_the_mission(tmp_path):
-    p = _start(tmp_path / "crash", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _uav3(kids):
+    return next(k for k in kids if "uav_id:=3" in open(f"/proc/{k}/cmdline").read().replace("\0", " "))
+
+
+def test_a_crashed_agent_is_restarted_and_the_mission_completes(tmp_path):
+    out = tmp_path / "crash"
+    p = _start(out, duration=30, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(out, p)
+    os.kill(_uav3(kids), signal.SIGKILL)
+    stdout, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err + stdout
+    assert "uav3 exited with code -9; restarting it" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == 60 and summary["invariant_violations"] == 0
+    assert summary["restarts"]["uav3"] == 1 and sum(summary["restarts"].values()) == 1
+    assert summary["agents"]["uav3"]["last_step"] == 59          # the new uav3 flew to the end
+
+
+def test_without_restart_a_crashed_node_stops_the_mission_and_keeps_the_results(tmp_path):
+    p = _start(tmp_path / "crash", "--no-restart", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     kids = _children_once_up(tmp_path / "crash", p)
-    victim = next(k for k in kids if "uav_id:=3" in open(f"/proc/{k}/cmdline").read().replace("\0", " "))
-    os.kill(victim, signal.SIGKILL)
+    os.kill(_uav3(kids), signal.SIGKILL)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 1 and "uav3 exited" in err
     _wait_gone(kids, timeout=1)

@@ -26,19 +26,22 @@ def make_scenario(tmp_path, uavs, targets=None):
 class Graph:
     """World + agents as nodes of one executor, with monitors on their topics."""
 
-    def __init__(self, ctx, scenario_file, ids, duration, fleet_ids=None, agent_overrides=(), **world_overrides):
+    def __init__(self, ctx, keystore, scenario_file, ids, duration, fleet_ids=None, agent_overrides=(),
+                 **world_overrides):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
         from uav_search_agent.agent_node import AgentNode
         from uav_search_world.world_node import WorldNode
         from uav_search_msgs.msg import CommunicationGraph, MissionMetrics, PlannedInputs, SharedEstimate
-        params = [Parameter("scenario_file", value=scenario_file), Parameter("duration", value=float(duration))]
+        params = [Parameter("scenario_file", value=scenario_file), Parameter("duration", value=float(duration)),
+                  Parameter("keystore", value=keystore)]
         params += [Parameter(k, value=v) for k, v in world_overrides.items()]
         self.world = WorldNode(context=ctx, parameter_overrides=params)
         self.agents = {i: AgentNode(context=ctx, namespace=f"/uav{i}",
                                     parameter_overrides=[Parameter("uav_id", value=i),
                                                          Parameter("fleet", value=list(fleet_ids or ids)),
+                                                         Parameter("keystore", value=keystore),
                                                          *[Parameter(k, value=v) for k, v in agent_overrides]])
                        for i in ids}
         self.probe = rclpy.create_node("probe", context=ctx)
@@ -67,12 +70,12 @@ class Graph:
             n.destroy_node()
 
 
-def test_range_gating_fusion_order_and_invariant(ros_context, tmp_path):
+def test_range_gating_fusion_order_and_invariant(ros_context, tmp_path, keystore):
     # UAV 3 starts 260 m from the others, flying away... then toward them:
     # it hears nothing while out of range, and everything once in range.
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 90.0, 150.0, math.pi / 2), (3, 330.0, 150.0, math.pi)]
     path, scen = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1, 2, 3], duration=8.0)
+    g = Graph(ros_context, keystore, path, [1, 2, 3], duration=8.0)
     try:
         g.run_to_end()
         rec = g.world.records
@@ -128,47 +131,77 @@ def bad_estimates(good):
     return out
 
 
-def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepted(ros_context, tmp_path):
+def signed(keystore, sender, msg, kind, step):
+    """Raw bytes of ``msg`` signed with ``sender``'s key from the keystore (0: the world)."""
+    from uav_search_agent.ros_signing import signed_bytes_of
+    from uav_search_agent.signing import load_signer
+    return signed_bytes_of(msg, kind, step, load_signer(keystore, sender))
+
+
+def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepted(ros_context, tmp_path, keystore):
+    """Content a valid key signed (a faulty UAV) fails the content checks; forged,
+    unsigned and replayed messages fail the signature; a good one is then accepted."""
     import copy
     import shapely
+    from rclpy.serialization import serialize_message
     from uav_search_agent import ros_messages as mc
     from uav_search_msgs.msg import ControlCommand, Detection
     uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
     path, _ = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1, 2], duration=6.0)
+    g = Graph(ros_context, keystore, path, [1, 2], duration=6.0)
     agent = g.agents[1]
+
+    def last():
+        return agent.rejections.last
+
     try:
         spin_until(g.ex, lambda: agent.step is not None and agent.planned and agent.step >= 2)
-        good = mc.estimate_msg(2, agent.step, g.agents[2].agent.estimate())
+        k = agent.step
+        good = mc.estimate_msg(2, k, g.agents[2].agent.estimate())
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
         for reason, m in bad_estimates(good):
             n = sum(agent.rejections.counts.values())
-            agent.on_estimate(m)
-            assert sum(agent.rejections.counts.values()) == n + 1 and agent.rejections.last[0] == "estimate"
-            assert reason in agent.rejections.last[1], (reason, agent.rejections.last)
-        for reason, inputs in (("non-finite input", [float("nan"), 0.0]), ("exceed", [0.0] * 100)):
-            agent.on_plan(mc.plan_msg(0, agent.step, g.agents[2].agent.state, inputs))
-            assert agent.rejections.last[0] == "plan" and reason in agent.rejections.last[1]
+            agent.on_estimate(signed(keystore, m.sender_id if m.sender_id <= 8 else 2, m, "estimate", m.step))
+            assert sum(agent.rejections.counts.values()) == n + 1 and last()[0] == "estimate"
+            assert reason in last()[1], (reason, last())
+        for reason, raw in (("unsigned", serialize_message(copy.deepcopy(good))),
+                            ("bad signature from sender 2", signed(keystore, 3, copy.deepcopy(good), "estimate", k)),
+                            ("bad signature", signed(keystore, 2, copy.deepcopy(good), "estimate", k - 1))):  # replay
+            agent.on_estimate(raw)
+            assert last()[0] == "estimate" and reason in last()[1], (reason, last())
+        for reason, inputs in (("must be finite", [float("nan"), 0.0]), ("inputs exceed", [0.0] * 100),
+                               ("exceeds", [1.0, 0.0])):
+            agent.on_plan(signed(keystore, 2, mc.plan_msg(2, k, g.agents[2].agent.state, inputs), "plan", k))
+            assert last()[0] == "plan" and reason in last()[1], (reason, last())
+        far = g.agents[2].agent.state.__class__(1e300, 0.0, 100.0)
+        agent.on_plan(signed(keystore, 2, mc.plan_msg(2, k, far, [0.0, 0.0]), "plan", k))
+        assert last()[0] == "plan" and "state.x" in last()[1]
         obs = copy.deepcopy(g.agents[1].last_observation)
-        obs.step = agent.step + 1
+        obs.step = k + 1
         obs.detections = [Detection(target_id=3, measurement=[100.0, 100.0], box=[94.0, 94.0, 106.0, 106.0])]  # [w] = 6 m
-        agent.on_observation(obs)
-        assert agent.rejections.last[0] == "observation" and "noise bound" in agent.rejections.last[1]
+        agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
+        assert last()[0] == "observation" and "noise bound" in last()[1]
+        agent.on_observation(signed(keystore, 2, copy.deepcopy(g.agents[1].last_observation), "observation", k + 1))
+        assert last()[0] == "observation" and "bad signature from sender 0" in last()[1]
         after = agent.agent.estimator
         assert np.all(shapely.equals_exact(after.unexplored.pieces, before[0], 0.0))
-        assert after.targets.keys() == before[1].keys() and agent.step == obs.step - 1
+        assert after.targets.keys() == before[1].keys() and agent.step == k
         # a good message is then accepted: no rejection, and it is kept for fusion
         n = sum(agent.rejections.counts.values())
-        agent.estimates.pop((agent.step, 2), None)
-        agent.on_estimate(good)
-        assert sum(agent.rejections.counts.values()) == n and agent.estimates[(agent.step, 2)] is not None
-        # the world: spoofed, stale and non-finite controls, each for its reason
+        agent.estimates.pop((k, 2), None)
+        agent.fused = False
+        agent.on_estimate(signed(keystore, 2, good, "estimate", k))
+        assert sum(agent.rejections.counts.values()) == n and (k, 2) in agent.estimates
+        # the world: spoofed, stale, forged and out-of-bound controls, each for its reason
         w = g.world
-        for reason, m in (("uav_id is 2", ControlCommand(uav_id=2, step=w.world.step_index, input=0.0)),
-                          ("world at step", ControlCommand(uav_id=1, step=w.world.step_index + 3, input=0.0)),
-                          ("non-finite", ControlCommand(uav_id=1, step=w.world.step_index, input=float("inf")))):
-            w.on_control(1, m)
-            assert w.rejections.last[0] == "control" and reason in w.rejections.last[1], reason
+        kw = w.world.step_index
+        for reason, sender, m in (
+                ("names UAV 2", 1, ControlCommand(uav_id=2, step=kw, input=0.0)),
+                ("world at step", 1, ControlCommand(uav_id=1, step=kw + 3, input=0.0)),
+                ("exceeds", 1, ControlCommand(uav_id=1, step=kw, input=0.5)),
+                ("bad signature from sender 1", 2, ControlCommand(uav_id=1, step=kw, input=0.0))):
+            w.on_control(1, signed(keystore, sender, m, "control", m.step))
+            assert w.rejections.last[0] == "control" and reason in w.rejections.last[1], (reason, w.rejections.last)
         # the mission goes on to the end, with the invariant intact
         g.run_to_end()
         assert len(g.world.records) == 12
@@ -177,11 +210,11 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         g.close()
 
 
-def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path):
+def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path, keystore):
     import time
     uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
     path, _ = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1, 2], duration=3.0, mode="realtime")
+    g = Graph(ros_context, keystore, path, [1, 2], duration=3.0, mode="realtime")
     try:
         spin_until(g.ex, lambda: g.world.loop.started)
         t0 = time.monotonic()
@@ -195,7 +228,7 @@ def test_realtime_mode_paces_steps_by_the_wall_clock(ros_context, tmp_path):
         g.close()
 
 
-def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path):
+def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path, keystore):
     """Markers in frame "map" while someone subscribes: one box per obstacle, one
     footprint per UAV, each UAV's Xbar per cone and target sets; the watch node's
     rows agree with what the agents shared and with the ground truth."""
@@ -205,7 +238,7 @@ def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path):
     from visualization_msgs.msg import Marker, MarkerArray
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
     path, scen = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1, 2], duration=4.0)
+    g = Graph(ros_context, keystore, path, [1, 2], duration=4.0)
     seen = {"world": [], 1: [], 2: []}
     g.probe.create_subscription(MarkerArray, "/world/markers", seen["world"].append, 100)
     for i in (1, 2):
@@ -258,13 +291,13 @@ def parse_summary_line(line):
             [float(v) for v in m.group(4).split(",")])
 
 
-def test_readable_summary_matches_the_sets_and_agents_leave_when_the_mission_ends(ros_context, tmp_path):
+def test_readable_summary_matches_the_sets_and_agents_leave_when_the_mission_ends(ros_context, tmp_path, keystore):
     import shapely
     from uav_search_agent.polygons import summary_of
     from uav_search_msgs.msg import EstimateSummary, MissionState
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1, 2], duration=5.0)
+    g = Graph(ros_context, keystore, path, [1, 2], duration=5.0)
     summaries, states = [], []
     g.probe.create_subscription(EstimateSummary, "/uav1/estimate_summary", summaries.append, 100)
     from uav_search_agent.ros_qos import latched
@@ -292,7 +325,7 @@ def test_readable_summary_matches_the_sets_and_agents_leave_when_the_mission_end
         g.close()
 
 
-def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeout(ros_context, tmp_path):
+def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeout(ros_context, tmp_path, keystore):
     """UAV 2 is on the graph but never answers (a hung agent): step 0 and step 1
     end on control_timeout, then UAV 2 is lost-link and not waited for; UAV 1,
     its neighbour, plans after wait_timeout at step 0 and 1 and then no longer waits."""
@@ -301,7 +334,7 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
     from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 100.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)
-    g = Graph(ros_context, path, [1], duration=3.0, fleet_ids=[1, 2], agent_overrides=[("wait_timeout", 0.3)],
+    g = Graph(ros_context, keystore, path, [1], duration=3.0, fleet_ids=[1, 2], agent_overrides=[("wait_timeout", 0.3)],
               control_timeout=0.6)
     hung = rclpy.create_node("agent", namespace="/uav2", context=ros_context)
     pubs = [hung.create_publisher(t, f"/uav2/{n}", STEP) for t, n in

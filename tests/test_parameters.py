@@ -32,13 +32,15 @@ def flat_yaml(blocks):
     return out
 
 
-def make_node(name, ctx, tmp_path, overrides=()):
+def make_node(name, ctx, tmp_path, overrides=(), keystore=None):
     from rclpy.parameter import Parameter
     from uav_search_agent.agent_node import AgentNode
     from uav_search_tools.recorder_node import RecorderNode
     from uav_search_tools.watch_node import WatchNode
     from uav_search_world.world_node import WorldNode
     over = [Parameter(k, value=v) for k, v in overrides]
+    if keystore and name in ("world", "agent"):
+        over.append(Parameter("keystore", value=keystore))
     if name == "recorder":
         over.append(Parameter("output", value=str(tmp_path / "bag")))
     cls = {"world": WorldNode, "agent": AgentNode, "recorder": RecorderNode, "watch": WatchNode}[name]
@@ -52,27 +54,29 @@ def declared(node):
 NODES = ["world", "agent", "recorder", "watch"]
 
 
-def test_mission_yaml_writes_down_every_declared_default(ros_context, tmp_path):
+def test_mission_yaml_writes_down_every_declared_default(ros_context, tmp_path, keystore):
     """The file's one /** block holds exactly the union of what the nodes declare, at their defaults."""
     written = flat_yaml(["/**"])
     seen = set()
     for name in NODES:
-        node = make_node(name, ros_context, tmp_path)
+        node = make_node(name, ros_context, tmp_path, keystore=keystore)
         try:
             have = declared(node)
         finally:
             node.destroy_node()
         if name == "recorder":
             have["output"] = written["output"]       # make_node points it into tmp_path
+        if "keystore" in have:
+            have["keystore"] = written["keystore"]
         assert {n: written.get(n) for n in have} == have, name
         seen |= set(have)
     assert set(written) == seen, f"written but declared by no node: {sorted(set(written) - seen)}"
 
 
 @pytest.mark.parametrize("name", NODES)
-def test_every_parameter_has_a_descriptor_and_is_read_only(ros_context, tmp_path, name):
+def test_every_parameter_has_a_descriptor_and_is_read_only(ros_context, tmp_path, name, keystore):
     from rclpy.parameter import Parameter
-    node = make_node(name, ros_context, tmp_path)
+    node = make_node(name, ros_context, tmp_path, keystore=keystore)
     try:
         names = sorted(declared(node))
         docs = open(os.path.join(ROOT, "docs", "parameters.md")).read()
@@ -94,19 +98,21 @@ def test_every_parameter_has_a_descriptor_and_is_read_only(ros_context, tmp_path
         node.destroy_node()
 
 
-def test_out_of_range_and_mistyped_values_are_refused_at_start(ros_context, tmp_path):
+def test_out_of_range_and_mistyped_values_are_refused_at_start(ros_context, tmp_path, keystore):
     from rclpy.exceptions import ParameterException
     with pytest.raises(ParameterException, match="dynamics.period"):
-        make_node("agent", ros_context, tmp_path, [("dynamics.period", -0.5)])
+        make_node("agent", ros_context, tmp_path, [("dynamics.period", -0.5)], keystore)
     with pytest.raises(ParameterException, match="wait_timeout"):
-        make_node("agent", ros_context, tmp_path, [("wait_timeout", "soon")])
+        make_node("agent", ros_context, tmp_path, [("wait_timeout", "soon")], keystore)
     with pytest.raises(ValueError, match="mode"):
-        make_node("world", ros_context, tmp_path, [("mode", "fast")])
+        make_node("world", ros_context, tmp_path, [("mode", "fast")], keystore)
+    with pytest.raises(ValueError, match="keystore is not set"):
+        make_node("agent", ros_context, tmp_path)
 
 
-def test_world_refuses_a_region_that_is_not_the_uav_models(ros_context, tmp_path):
+def test_world_refuses_a_region_that_is_not_the_uav_models(ros_context, tmp_path, keystore):
     with pytest.raises(ValueError, match="estimator.region"):
-        make_node("world", ros_context, tmp_path, [("estimator.region", [0.0, 0.0, 200.0, 300.0])])
+        make_node("world", ros_context, tmp_path, [("estimator.region", [0.0, 0.0, 200.0, 300.0])], keystore)
 
 
 @pytest.mark.parametrize("name, value, message", [

@@ -26,11 +26,12 @@ def resolve(package, executable):
 
 
 @pytest.mark.parametrize("package, executable, node_name", NODES)
-def test_node_executables_come_up_on_the_graph(ros_context, tmp_path, package, executable, node_name):
+def test_node_executables_come_up_on_the_graph(ros_context, tmp_path, keystore, package, executable, node_name):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     exe = resolve(package, executable)
-    proc = subprocess.Popen([exe, "--ros-args", "-p", "uav_id:=2", "-r", "__ns:=/uav2"], cwd=tmp_path,
+    proc = subprocess.Popen([exe, "--ros-args", "-p", "uav_id:=2", "-p", f"keystore:={keystore}", "-r", "__ns:=/uav2"],
+                            cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     probe = rclpy.create_node("probe", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -53,14 +54,16 @@ def test_tool_executables_resolve_and_run(package, executable):
     assert r.returncode == 0 and "usage" in r.stdout.lower()
 
 
-def test_bad_parameter_is_refused_at_start_with_a_clear_message():
+def test_bad_parameter_is_refused_at_start_with_a_clear_message(keystore):
     exe = resolve("uav_search_agent", "agent")
-    r = subprocess.run([exe, "--ros-args", "-p", "uav_id:=3", "-p", "mpc.alpha1:=.nan"],
+    r = subprocess.run([exe, "--ros-args", "-p", "uav_id:=3", "-p", "mpc.alpha1:=.nan", "-p", f"keystore:={keystore}"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "mpc.alpha1" in r.stderr
-    r = subprocess.run([resolve("uav_search_world", "world"), "--ros-args", "-p", "mode:=sometimes"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run([resolve("uav_search_world", "world"), "--ros-args", "-p", "mode:=sometimes",
+                        "-p", f"keystore:={keystore}"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "mode" in r.stderr
+    r = subprocess.run([exe, "--ros-args", "-p", "uav_id:=3"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "keystore is not set" in r.stderr and r.stderr.count("\n") == 1, r.stderr
     for exe, param, name in (("record", "storage:=floppy", "storage"), ("watch", "rate:=-1.0", "rate")):
         r = subprocess.run([resolve("uav_search_tools", exe), "--ros-args", "-p", param],
                            capture_output=True, text=True, timeout=60)
@@ -72,10 +75,11 @@ def _mission_yaml():
     return os.path.join(get_package_share_directory("uav_search_tools"), "config", "mission.yaml")
 
 
-def test_command_line_overrides_win_over_the_parameter_file(tmp_path):
+def test_command_line_overrides_win_over_the_parameter_file(tmp_path, keystore):
     """`ros2 run ... --params-file mission.yaml -p uav_id:=2`: the -p value is the one used."""
     exe = resolve("uav_search_agent", "agent")
     proc = subprocess.Popen([exe, "--ros-args", "--params-file", _mission_yaml(), "-p", "uav_id:=3",
+                             "-p", f"keystore:={keystore}",
                              "-p", "planner:=lawnmower", "-r", "__ns:=/uav3"], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
     line = proc.stdout.readline()
@@ -88,13 +92,13 @@ def test_command_line_overrides_win_over_the_parameter_file(tmp_path):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_signals_once_or_twice_end_the_nodes_quietly_and_the_world_keeps_its_results(tmp_path, sig):
+def test_signals_once_or_twice_end_the_nodes_quietly_and_the_world_keeps_its_results(tmp_path, keystore, sig):
     """World + 2 agents started by hand: a signal (twice) to each ends it with
     code 0 and no traceback; the world writes summary.json marked interrupted
     with every step it had measured."""
     import json
     out = tmp_path / "out"
-    common = ["--ros-args", "--params-file", _mission_yaml(), "-p", "fleet:=[1, 2]"]
+    common = ["--ros-args", "--params-file", _mission_yaml(), "-p", "fleet:=[1, 2]", "-p", f"keystore:={keystore}"]
     world = [resolve("uav_search_world", "world"), *common, "-p", "scenario.uav_count:=2",
              "-p", f"output_dir:={out}"]
     agents = [[resolve("uav_search_agent", "agent"), *common, "-p", f"uav_id:={i}", "-r", f"__ns:=/uav{i}"]

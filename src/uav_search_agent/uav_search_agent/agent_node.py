@@ -14,13 +14,21 @@ Topics (relative to the node's namespace, /uav<id> by convention):
 Per step k: observe -> publish estimate -> fuse the estimates of the
 neighbours named in the observation -> wait for the plans of lower-id
 neighbours -> plan -> publish plan and control. Waits end after
-``wait_timeout`` seconds with a warning naming the missing UAVs.
-Observations wait until the world's UAV model was checked against this
-node's (a mismatch ends the node with code 2). Every incoming message is
-validated first; a rejected one is counted and logged (rate-limited) and
-changes nothing. The node exits once the world's mission is FINISHED.
+``wait_timeout`` seconds (in realtime mode at most 0.6 T) with a warning
+naming the missing UAVs. A late estimate (an earlier step) is fused when it
+arrives: it is a valid over-approximation, so intersecting with it keeps the
+guarantee (docs/model.md). Observations wait until the world's UAV model was
+checked against this node's (a mismatch ends the node with code 2).
+
+Every message is signed by its author (estimates, plans, controls by their
+UAV; observations and the mission state by the world) and every incoming one
+is checked first: size, signature (docs/security.md), then every field
+against its bound (message_bounds). A rejected one is counted per reason and
+sender, logged without flooding, and changes nothing. The node exits once the
+world's mission is FINISHED.
 """
 import json
+import os
 import sys
 import time
 
@@ -31,34 +39,42 @@ from uav_search_msgs.msg import ControlCommand, EstimateSummary, MissionState, O
 from visualization_msgs.msg import MarkerArray
 
 from .agent import Agent, AgentParams
+from .message_bounds import MessageBounds
+from .percentiles import figures_ms
 from .parameters import AGENT_DOCS, AgentNodeParams, model_mismatch, uav_model
 from .params_io import build
 from .rejections import RejectionLog
 from .ros_codec import MessageError, SetDecoder, SetEncoder
 from .ros_main import run
 from .ros_markers import estimate_markers
-from .ros_messages import (control_msg, detections_from_msg, estimate_from_msg, estimate_msg, estimate_summary_msg,
-                           plan_from_msg, plan_msg, state_from_msg)
+from .ros_messages import (Limits, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
+                           estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg)
 from .ros_params import declare_all
 from .ros_qos import STEP, latched
+from .ros_signing import signed_bytes_of, verified
+from .signing import WORLD_ID, load_signer, load_verifier
 
 
 class AgentNode(Node):
     def __init__(self, **kwargs):
         super().__init__("agent", **kwargs)
-        self.node_params = build(AgentNodeParams(), declare_all(self, AgentNodeParams(), AGENT_DOCS))
+        self.node_params = p = build(AgentNodeParams(), declare_all(self, AgentNodeParams(), AGENT_DOCS))
         params = build(AgentParams(), declare_all(self, AgentParams(), AGENT_DOCS))
-        self.uav_id = uav_id = self.node_params.uav_id
-        self.wait_timeout = self.node_params.wait_timeout
-        self.agent = Agent(uav_id, params, fleet=list(self.node_params.fleet))
+        self.bounds = build(MessageBounds(), declare_all(self, MessageBounds(), AGENT_DOCS, "bounds."))
+        self.uav_id = uav_id = p.uav_id
+        self.signer, self.verifier = load_signer(p.keystore, uav_id), load_verifier(p.keystore)
+        self.wait_timeout = p.wait_timeout
+        self.agent = Agent(uav_id, params, fleet=list(p.fleet))
+        self.limits = Limits(self.bounds, params.dynamics, params.seeker, params.estimator.region)
         self.model = uav_model(params)
         self.decoder = SetDecoder(params.estimator.region, self.agent.estimator.tiling)
         self.encoder = SetEncoder()
         self.rejections = RejectionLog(self.get_logger().warning)
         self.union_cache = {}
         self.waits_timed_out = 0          # steps planned after wait_timeout without every neighbour's input
+        self.late_fused, self.delivery_ms = 0, []
         self.step = None
-        self.model_checked = False
+        self.mission = None               # the world's MissionState, once verified and checked
         self.done, self.exit_code = False, 0
         self.held_observation = None
         self._reset_step_state()
@@ -68,10 +84,11 @@ class AgentNode(Node):
         self.pub_control = self.create_publisher(ControlCommand, prefix + "control", STEP)
         self.pub_summary = self.create_publisher(EstimateSummary, prefix + "estimate_summary", STEP)
         self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", STEP)
-        self.create_subscription(Observation, prefix + "observation", self.on_observation, STEP)
-        self.create_subscription(SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP)
-        self.create_subscription(PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP)
-        self.create_subscription(MissionState, "/world/mission", self.on_mission, latched())
+        for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
+                                    (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
+                                    (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
+                                    (MissionState, "/world/mission", self.on_mission, latched())):
+            self.create_subscription(cls, topic, cb, qos, raw=True)
         self.create_timer(0.05, self.check_deadline)
         self.get_logger().info(f"UAV {uav_id} ready ({params.planner}, {self.agent.cone_count} cones)")
 
@@ -80,13 +97,28 @@ class AgentNode(Node):
         self.fused = self.planned = False
         self.deadline = None
 
-    def reject(self, kind, reason):
-        self.rejections.reject(kind, reason)
+    def reject(self, kind, reason, sender=None):
+        self.rejections.reject(kind, reason, sender)
+
+    def _verified(self, raw, cls, kind, sender_of):
+        """The message of signed raw bytes, or None (rejected: size, CDR, signature)."""
+        try:
+            return verified(raw, cls, kind, self.verifier, sender_of, lambda m: m.step,
+                            self.bounds.max_message_bytes)
+        except MessageError as exc:
+            self.reject(kind, str(exc))
+            return None
+
+    def _publish_signed(self, pub, msg, kind):
+        pub.publish(signed_bytes_of(msg, kind, self.step, self.signer))
 
     # --- the mission ------------------------------------------------------------------
-    def on_mission(self, msg):
+    def on_mission(self, raw):
         """Check the world's UAV model once; end when the mission is finished."""
-        if not self.model_checked:
+        msg = self._verified(raw, MissionState, "mission", lambda m: WORLD_ID)
+        if msg is None:
+            return
+        if self.mission is None:
             try:
                 theirs = json.loads(msg.uav_model)
             except ValueError:
@@ -97,10 +129,17 @@ class AgentNode(Node):
                                         + "; ".join(diff))
                 self.done, self.exit_code = True, 2
                 return
-            self.model_checked = True
+        self.mission = msg
         if msg.state == MissionState.FINISHED:
             self.get_logger().info(f"mission {msg.status} at step {msg.step}: exiting")
             self.done = True
+
+    def step_timeout(self):
+        """How long a step waits for its neighbours: wait_timeout, and in realtime
+        mode at most 0.6 T, so that a control leaves every period."""
+        if self.mission is not None and self.mission.mode == "realtime":
+            return min(self.wait_timeout, 0.6 * self.mission.period)
+        return self.wait_timeout
 
     # --- callbacks ---------------------------------------------------------------
     def outputs_matched(self):
@@ -109,8 +148,12 @@ class AgentNode(Node):
         return all(p.get_subscription_count() >= 1 + self.node_params.extra_subscribers
                    for p in (self.pub_estimate, self.pub_plan, self.pub_control))
 
-    def on_observation(self, msg):
-        if not (self.model_checked and self.outputs_matched()):
+    def on_observation(self, raw):
+        msg = raw if isinstance(raw, Observation) else self._verified(raw, Observation, "observation",
+                                                                      lambda m: WORLD_ID)
+        if msg is None:
+            return
+        if not (self.mission is not None and self.outputs_matched()):
             self.held_observation = msg          # processed by check_deadline once ready
             return
         try:
@@ -118,68 +161,71 @@ class AgentNode(Node):
                 raise MessageError(f"observation for UAV {msg.uav_id}, this is UAV {self.uav_id}")
             if self.step is not None and msg.step <= self.step:
                 raise MessageError(f"observation for step {msg.step}, already at step {self.step}")
-            state = state_from_msg(msg.state)
-            detections = detections_from_msg(msg, self.agent.params.estimator.noise_bound)
+            state = state_from_msg(msg.state, self.limits)
+            detections = detections_from_msg(msg, self.agent.params.estimator.noise_bound, self.bounds)
             neighbours = tuple(sorted(int(n) for n in msg.neighbours if n != self.uav_id))
         except MessageError as exc:
             return self.reject("observation", str(exc))
-        early_e = {(k, s): e for (k, s), e in self.estimates.items() if k == msg.step and s in neighbours}
+        early_e = {(k, s): e for (k, s), e in self.estimates.items() if k == msg.step}
         early_p = {(k, s): p for (k, s), p in self.plans.items() if k == msg.step and s in neighbours}
         self._reset_step_state()
         self.step, self.neighbours, self.stamp = int(msg.step), neighbours, msg.header.stamp
         self.last_observation = msg
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
-        self.pub_estimate.publish(estimate_msg(self.uav_id, self.step, self.agent.estimate(), msg.header.stamp,
-                                               self.encoder))
-        self.deadline = time.monotonic() + self.wait_timeout
+        self._publish_signed(self.pub_estimate, estimate_msg(self.uav_id, self.step, self.agent.estimate(),
+                                                             msg.header.stamp, self.encoder), "estimate")
+        self.deadline = time.monotonic() + self.step_timeout()
         self.progress()
-
-    def _accepted_steps(self):
-        """The current step and the next; before the first observation is processed,
-        the step of the one held (neighbours may already be sending for it)."""
-        if self.step is not None:
-            return (self.step, self.step + 1)
-        return (int(self.held_observation.step),) if self.held_observation is not None else (0,)
 
     def _check_sender(self, kind, sender, step):
         if sender == self.uav_id:
             raise MessageError(f"{kind} from this UAV's own id {sender}")
         if sender not in self.node_params.fleet:
             raise MessageError(f"{kind} from UAV {sender}, not in the fleet")
-        if step not in self._accepted_steps():
-            raise MessageError(f"{kind} for step {step}, current step is {self.step}")
-        if step == self.step and sender not in self.neighbours:
-            raise MessageError(f"{kind} from UAV {sender}, not a neighbour at step {step} ({list(self.neighbours)})")
+        current = self.step if self.step is not None else (
+            int(self.held_observation.step) if self.held_observation is not None else 0)
+        if step > current + 1:
+            raise MessageError(f"{kind} for step {step}, a future step (current step is {current})")
 
-    def on_estimate(self, msg):
+    def on_estimate(self, raw, info=None):
+        msg = self._verified(raw, SharedEstimate, "estimate", lambda m: m.sender_id)
+        if msg is None:
+            return
         try:
             sender, step = int(msg.sender_id), int(msg.step)
             self._check_sender("estimate", sender, step)
             est = estimate_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.decoder,
                                     self.agent.params.estimator.max_vertices,
-                                    self.agent.params.estimator.simplify_tolerance)
+                                    self.agent.params.estimator.simplify_tolerance, self.bounds)
         except MessageError as exc:
-            return self.reject("estimate", str(exc))
+            return self.reject("estimate", str(exc), int(msg.sender_id))
+        if info:
+            self.delivery_ms.append((time.time_ns() - info["source_timestamp"]) / 1e6)
+        if self.step is not None and (step < self.step or (step == self.step and self.fused)):
+            self.agent.fuse(est)            # late, or from a UAV this step did not wait for: still sound
+            self.late_fused += 1
+            return
         self.estimates[(step, sender)] = est
         self.progress()
 
-    def on_plan(self, msg):
+    def on_plan(self, raw):
+        msg = self._verified(raw, PlannedInputs, "plan", lambda m: m.uav_id)
+        if msg is None:
+            return
         try:
             sender, step = int(msg.uav_id), int(msg.step)
-            plan = plan_from_msg(msg)
-            if len(plan[1]) == 0:
-                raise MessageError("plan with no inputs")
-            if sender > self.uav_id:
-                return      # a broadcast this UAV never uses: only lower ids plan before it (Sec. V)
             self._check_sender("plan", sender, step)
+            plan = plan_from_msg(msg, self.limits)
         except MessageError as exc:
-            return self.reject("plan", str(exc))
+            return self.reject("plan", str(exc), int(msg.uav_id))
+        if sender > self.uav_id or (self.step is not None and step < self.step):
+            return      # a broadcast this UAV never uses (Sec. V: only lower ids plan first), or too late
         self.plans[(step, sender)] = plan
         self.progress()
 
     def check_deadline(self):
-        if self.held_observation is not None and self.model_checked and self.outputs_matched():
+        if self.held_observation is not None and self.mission is not None and self.outputs_matched():
             msg, self.held_observation = self.held_observation, None
             self.on_observation(msg)
         if self.step is not None and not self.planned and self.deadline and time.monotonic() > self.deadline:
@@ -195,22 +241,22 @@ class AgentNode(Node):
             if missing and not timed_out:
                 return
             if missing:
-                self.get_logger().warning(f"step {k}: no estimate from UAV(s) {missing} within {self.wait_timeout} s")
-            for n in self.neighbours:
-                if (k, n) in self.estimates:
-                    self.agent.fuse(self.estimates[(k, n)])
+                self.get_logger().warning(f"step {k}: no estimate from UAV(s) {missing} within "
+                                          f"{self.step_timeout():g} s")
+            for (_, n), est in sorted(self.estimates.items()):
+                self.agent.fuse(est)
             self.fused = True
         lower = [n for n in self.neighbours if n < self.uav_id]
         missing = [n for n in lower if (k, n) not in self.plans]
         if missing and not timed_out:
             return
         if missing:
-            self.get_logger().warning(f"step {k}: no plan from UAV(s) {missing} within {self.wait_timeout} s")
+            self.get_logger().warning(f"step {k}: no plan from UAV(s) {missing} within {self.step_timeout():g} s")
         if timed_out:
             self.waits_timed_out += 1
         seq = self.agent.plan([self.plans[(k, n)] for n in lower if (k, n) in self.plans])
-        self.pub_plan.publish(plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp))
-        self.pub_control.publish(control_msg(self.uav_id, k, seq[0], self.stamp))
+        self._publish_signed(self.pub_plan, plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp), "plan")
+        self._publish_signed(self.pub_control, control_msg(self.uav_id, k, seq[0], self.stamp), "control")
         self.planned = True
         self.publish_readable()
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
@@ -226,6 +272,21 @@ class AgentNode(Node):
         if self.pub_markers.get_subscription_count() > 0:
             sets = [shapely.union_all(est.unexplored.pieces[l]) for l in range(len(est.unexplored))]
             self.pub_markers.publish(estimate_markers(self.uav_id, sets, est.targets, self.stamp))
+
+    # --- the end ---------------------------------------------------------------------
+    def stats(self):
+        return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
+                "waits_timed_out": self.waits_timed_out, "delivery_latency_ms": figures_ms(self.delivery_ms),
+                "rejections": self.rejections.summary()}
+
+    def before_exit(self):
+        path = self.node_params.stats_file
+        if path:
+            with open(path + ".tmp", "w") as f:
+                json.dump(self.stats(), f, indent=2)
+            os.replace(path + ".tmp", path)
+
+    interrupted = before_exit
 
 
 def main(args=None):

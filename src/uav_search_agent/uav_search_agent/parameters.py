@@ -19,13 +19,22 @@ class AgentNodeParams:
     fleet: tuple = (1, 2, 3, 4)
     wait_timeout: float = 2.0
     extra_subscribers: int = 0
+    keystore: str = ""
+    stats_file: str = ""
 
     def validate(self):
         if not self.fleet or len(set(self.fleet)) != len(self.fleet) or min(self.fleet) < 1:
             raise ValueError(f"fleet must list distinct UAV ids >= 1, got {list(self.fleet)}")
         if self.uav_id not in self.fleet:
             raise ValueError(f"uav_id {self.uav_id} is not in fleet {list(self.fleet)}")
+        require_keystore(self.keystore)
         return self
+
+
+def require_keystore(path):
+    if not path:
+        raise ValueError("keystore is not set: create one with `./uavs keys create --out keys --uavs 4` "
+                         "and pass -p keystore:=keys (docs/security.md)")
 
 
 # The UAV model: the world and every agent load these from the same file (the
@@ -50,6 +59,22 @@ MODEL_DOCS = {
                                         1e-6, 10.0),
 }
 
+# Bounds on every field of an inbound message (message_bounds.MessageBounds), world and agents.
+BOUNDS_DOCS = {
+    "bounds.max_message_bytes": Doc("largest serialized message accepted", "bytes", 1, 2**31 - 1),
+    "bounds.max_targets": Doc("most targets listed in one estimate or observation", "", 1, 100000),
+    "bounds.max_target_id": Doc("target ids are 1..this", "", 1, 2**31 - 1),
+    "bounds.max_set_vertices": Doc("most vertices of one polygon set", "", 1, 10**7),
+    "bounds.max_inputs": Doc("most inputs in one plan (the longest horizon)", "", 1, 1000),
+    "bounds.max_step": Doc("step numbers are 0..this", "", 1, 2**62),
+    "bounds.altitude": Doc("the flight altitude of every state (the scenario's)", "m", 0.0, 1e5),
+    "bounds.altitude_tolerance": Doc("largest abs(z - altitude) of a state", "m", 0.0, 1e5),
+    "bounds.max_flight_path_angle": Doc("largest abs(flight path angle) of a state", "rad", 0.0, 1.57),
+    "bounds.max_abs_heading": Doc("largest abs(heading) of a state", "rad", 0.0, 1e3),
+    "bounds.max_abs_position": Doc("largest abs(x), abs(y) of a state", "m", 0.0, 1e9),
+    "bounds.tolerance": Doc("slack on the input and yaw-rate bounds", "", 0.0, 1.0),
+}
+
 AGENT_DOCS = {
     "uav_id": Doc("this UAV's id; its topics are under /uav<id>", "", 1, 10000),
     "fleet": Doc("every UAV id of the mission (the lawnmower splits the region among them)", ""),
@@ -58,6 +83,10 @@ AGENT_DOCS = {
                         "s", 0.01, 3600.0),
     "extra_subscribers": Doc("subscribers besides the world each output waits for before the first step "
                              "(1 with a recorder)", "", 0, 100),
+    "keystore": Doc("the mission's keystore folder (`./uavs keys create`): this UAV's private key, the fleet's "
+                    "public keys and the mission id; the node refuses to start without it", ""),
+    "stats_file": Doc("where to write this agent's delivery figures (JSON) when it exits; '' for nowhere", ""),
+    **BOUNDS_DOCS,
     "planner": Doc("the planner: mpc (the paper's SM-MPC, Sec. V) or lawnmower (baseline)", ""),
     **MODEL_DOCS,
     "mpc.horizon": Doc("h, the prediction horizon in steps", "", 1, 6),

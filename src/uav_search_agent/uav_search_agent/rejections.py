@@ -2,8 +2,10 @@
 
 A rejection's reason names numbers (steps, ids, sizes); its *category* is the
 reason with the numbers taken out, so that "estimate for step 7, current step 9"
-and "... step 8, ... step 10" count as one reason. The first rejection of each
-category is logged at once; after that at most one line per kind every
+and "... step 8, ... step 10" count as one reason. Rejections are counted per
+kind, category and sender (when the sender is known: it is proven by a valid
+signature, or named by the topic). The first rejection of each category is
+logged at once; after that at most one line per kind and sender every
 ``interval`` seconds, saying how many were rejected since.
 """
 import re
@@ -21,33 +23,39 @@ class RejectionLog:
     def __init__(self, log, interval=5.0, clock=time.monotonic):
         """``log(line)``: where a line goes (a node's warning logger)."""
         self.log, self.interval, self.clock = log, interval, clock
-        self.counts = Counter()            # (kind, category) -> count
-        self._last = {}                    # kind -> time of its last line
-        self._quiet = Counter()            # kind -> rejections not logged since
+        self.counts = Counter()            # (kind, category, sender) -> count
+        self._last = {}                    # (kind, sender) -> time of its last line
+        self._quiet = Counter()            # (kind, sender) -> rejections not logged since
         self.last = None                   # (kind, reason) of the latest rejection
 
-    def reject(self, kind, reason):
+    def reject(self, kind, reason, sender=None):
         self.last = (kind, reason)
-        key = (kind, category(reason))
-        first = key not in self.counts
-        self.counts[key] += 1
-        now = self.clock()
-        if first or now - self._last.get(kind, -1e18) >= self.interval:
-            more = self._quiet.pop(kind, 0)
+        cat = category(reason)
+        first = not any(k == kind and c == cat for k, c, _ in self.counts)
+        self.counts[(kind, cat, sender)] += 1
+        now, who = self.clock(), (kind, sender)
+        if first or now - self._last.get(who, -1e18) >= self.interval:
+            more = self._quiet.pop(who, 0)
             self.log(f"rejected {kind}: {reason}" + (f" (and {more} more {kind} rejections since)" if more else ""))
-            self._last[kind] = now
+            self._last[who] = now
         else:
-            self._quiet[kind] += 1
+            self._quiet[who] += 1
 
     def by_kind(self):
         out = Counter()
-        for (kind, _), n in self.counts.items():
+        for (kind, _, _), n in self.counts.items():
             out[kind] += n
         return dict(out)
 
     def summary(self):
-        """{kind: {category: count}}, for summary.json."""
-        out = {}
-        for (kind, cat), n in sorted(self.counts.items()):
-            out.setdefault(kind, {})[cat] = n
+        """{kind: {category: count}} and, where senders are known, {"by_sender": {kind: {sender: count}}}."""
+        out, by_sender = {}, {}
+        for (kind, cat, sender), n in sorted(self.counts.items(), key=lambda kv: (kv[0][0], kv[0][1], str(kv[0][2]))):
+            out.setdefault(kind, {})
+            out[kind][cat] = out[kind].get(cat, 0) + n
+            if sender is not None:
+                per = by_sender.setdefault(kind, {})
+                per[str(sender)] = per.get(str(sender), 0) + n
+        if by_sender:
+            out["by_sender"] = by_sender
         return out

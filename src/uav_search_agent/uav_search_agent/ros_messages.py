@@ -11,6 +11,7 @@ from uav_search_msgs.msg import (ControlCommand, EstimateSummary, PlannedInputs,
 
 from .dynamics import UavState
 from .estimator import Estimate
+from .message_bounds import STATE_FIELDS, OutOfBounds, check_input, check_inputs, check_state, check_target_ids
 from .polygons import plain, summary, summary_of
 from .ros_codec import MessageError, polygon_set_msg, tiled_set_msg
 from .tiles import TiledSets
@@ -35,12 +36,30 @@ def state_msg(uav_id, step, s, stamp=None):
     return m
 
 
-def state_from_msg(m):
+def state_from_msg(m, limits=None):
+    """UavState of a message; with ``limits`` (a Limits) inside the flight envelope."""
     vals = (m.position.x, m.position.y, m.position.z, m.flight_path_angle, m.heading, m.yaw_rate,
             m.yaw_rate_derivative)
+    if limits is not None:
+        return UavState(*_bounded(check_state, dict(zip(STATE_FIELDS, vals)), limits.bounds, limits.dynamics))
     if not _finite(*vals):
         raise MessageError("state rejected: non-finite number")
     return UavState(*vals)
+
+
+class Limits:
+    """What a receiver holds inbound messages to (message_bounds): the bounds, the
+    flight envelope (dynamics) and, for plans, how near the region they start."""
+
+    def __init__(self, bounds, dynamics, seeker, region):
+        self.bounds, self.dynamics, self.seeker, self.region = bounds, dynamics, seeker, region
+
+
+def _bounded(check, *args, **kwargs):
+    try:
+        return check(*args, **kwargs)
+    except OutOfBounds as exc:
+        raise MessageError(f"rejected: {exc}") from None
 
 
 def plan_msg(uav_id, step, start, inputs, stamp=None):
@@ -52,12 +71,31 @@ def plan_msg(uav_id, step, start, inputs, stamp=None):
     return m
 
 
-def plan_from_msg(m):
+def plan_from_msg(m, limits=None):
+    """(start state, inputs) of a PlannedInputs; with ``limits``, the start state
+    within reach of the region and in the envelope, the inputs bounded."""
+    if limits is not None:
+        lim = limits
+        start = _bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
+        inputs = _bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
+        if not inputs:
+            raise MessageError("plan rejected: no inputs")
+        return UavState(*start), inputs
     if len(m.inputs) > MAX_INPUTS:
         raise MessageError(f"plan rejected: {len(m.inputs)} inputs exceed {MAX_INPUTS}")
     if not _finite(*m.inputs):
         raise MessageError("plan rejected: non-finite input")
     return state_from_msg(m.start_state), tuple(float(u) for u in m.inputs)
+
+
+def _state_fields(m):
+    return dict(zip(STATE_FIELDS, (m.position.x, m.position.y, m.position.z, m.flight_path_angle, m.heading,
+                                   m.yaw_rate, m.yaw_rate_derivative)))
+
+
+def control_from_msg(m, limits):
+    """The input u of a ControlCommand, within the input bound."""
+    return _bounded(check_input, m.input, limits.bounds, limits.dynamics)
 
 
 def control_msg(uav_id, step, u, stamp=None):
@@ -68,10 +106,12 @@ def control_msg(uav_id, step, u, stamp=None):
 
 
 # --- observations ---------------------------------------------------------------
-def detections_from_msg(m, noise_bound):
+def detections_from_msg(m, noise_bound, bounds=None):
     """{target id: y} of an Observation. Each Detection.box must be y +- the
     receiver's noise bound [w] (eq. 5): a world that assumes another bound
     would break the guarantee, so its detections are refused."""
+    if bounds is not None:
+        _bounded(check_target_ids, [d.target_id for d in m.detections], bounds)
     out = {}
     w1, w2 = noise_bound
     for d in m.detections:
@@ -102,8 +142,10 @@ def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
     return m
 
 
-def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25):
+def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25, bounds=None):
     """Decode a whole SharedEstimate or raise: never a partial estimate."""
+    if bounds is not None:
+        _bounded(check_target_ids, [t.target_id for t in m.targets], bounds)
     if len(m.targets) > MAX_TARGETS:
         raise MessageError(f"estimate rejected: {len(m.targets)} targets exceed {MAX_TARGETS}")
     if len(m.unexplored_sets) != cone_count:

@@ -4,3 +4,4 @@ std_msgs/Header header
 uint32 uav_id
 uint64 step
 float64 input
+uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

@@ -6,8 +6,12 @@ uint8 FINISHED = 2
 std_msgs/Header header
 uint8 state
 string status                 # while FINISHED: completed, interrupted or aborted
+string mission_id             # the keystore's mission id: every signature of this mission covers it
+string mode                   # lockstep or realtime
+float64 period                # T, s
 uint64 step                   # the current (RUNNING) or last (FINISHED) step
 uint64 steps                  # the mission's length in steps
 uint32[] uav_ids
 float64[4] region             # X_T: [min_x, min_y, max_x, max_y], metres
 string uav_model              # JSON {dotted name: value} of the seeker, dynamics and estimator parameters
+uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

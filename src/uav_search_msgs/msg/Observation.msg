@@ -9,3 +9,4 @@ UavState state
 PolygonSet footprint
 Detection[] detections
 uint32[] neighbours
+uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

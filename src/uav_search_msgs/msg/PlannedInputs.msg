@@ -6,3 +6,4 @@ uint32 uav_id
 uint64 step
 UavState start_state
 float64[] inputs
+uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

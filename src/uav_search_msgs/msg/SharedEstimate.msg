@@ -7,3 +7,4 @@ uint32 sender_id
 uint64 step
 TargetEstimate[] targets          # L_i with each X_{i,j}; receivers reject more than 256
 PolygonSet[] unexplored_sets      # Xbar_{i,l}, l = 1..L, in cone order; receivers reject more than 64
+uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

@@ -18,6 +18,22 @@
       tile_size: 50.0
       max_vertices: 250
       simplify_tolerance: 0.25
+    # Both: the mission's keystore (`./uavs keys create --out keys --uavs 4`; the launcher makes one per mission)
+    # and the bounds on every field of an inbound message (docs/messages.md).
+    keystore: ''
+    bounds:
+      max_message_bytes: 1048576
+      max_targets: 64
+      max_target_id: 1000
+      max_set_vertices: 20000
+      max_inputs: 6
+      max_step: 10000000
+      altitude: 100.0
+      altitude_tolerance: 10.0
+      max_flight_path_angle: 0.1
+      max_abs_heading: 6.283185307179586
+      max_abs_position: 1000000.0
+      tolerance: 1.0e-09
     # The world node.
     seed: 1
     scenario_file: ''
@@ -42,6 +58,7 @@
       uav_start_region: [0.0, 0.0, 300.0, 300.0]
       max_draws: 100000
     world: {comm_range: 200.0, comm_blocked_by_obstacles: false}
+    link: {loss: 0.0, max_delay: 0, duplication: 0.0, reorder: true, seed: 0}
     # Every agent node (/uav<i>/agent); uav_id, fleet and planner are set per process.
     mpc:
       horizon: 2
@@ -57,6 +74,7 @@
     fleet: [1, 2, 3, 4]
     wait_timeout: 2.0
     extra_subscribers: 0
+    stats_file: ''
     # The rosbag2 recorder (`start --record`); it also takes fleet and publish_truth.
     output: mission_bag
     storage: mcap

@@ -5,8 +5,10 @@ checks that it is up to date."""
 import sys
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams
+from uav_search_agent.message_bounds import MessageBounds
+from uav_search_agent.parameters import AGENT_DOCS, BOUNDS_DOCS, AgentNodeParams
 from uav_search_agent.params_io import flatten
+from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.parameters import DOCS as WORLD_DOCS, WorldNodeParams
 from uav_search_world.scenario import ScenarioParams
 from uav_search_world.world import WorldParams
@@ -18,9 +20,9 @@ HEAD = """# Parameters
 Every default lives once, in a frozen dataclass; every description and range once, in the
 node package's `parameters.py`; this page is made from both (`./uavs parameters-doc >
 docs/parameters.md`, and a test checks it is up to date). The one parameter file
-`src/uav_search_tools/config/mission.yaml` writes every default down (Nav2 style: a shared
-`/**` block with the UAV model that the world and every agent load, then a block per node), and
-a test checks it against what the nodes declare. ROS parameters use dotted names
+`src/uav_search_tools/config/mission.yaml` writes every default down, grouped by node in one
+shared `/**` block (so that `-p name:=value` on the command line still wins; the file says why),
+and a test checks it against what the nodes declare. ROS parameters use dotted names
 (`-p mpc.alpha1:=0.002`). Every parameter is a start-up parameter, declared read-only with a
 descriptor: `ros2 param describe /uav1/agent mpc.alpha1` shows its description and range, and
 `ros2 param set` is refused ("Trying to set a read-only parameter"). A bad value (wrong type,
@@ -54,15 +56,17 @@ def markdown():
     agent = {**flatten(AgentNodeParams()), **flatten(AgentParams())}
     model = {k: v for k, v in agent.items() if k.split(".")[0] in ("seeker", "dynamics", "estimator")}
     world = {**flatten(WorldNodeParams()), **{f"scenario.{k}": v for k, v in flatten(ScenarioParams()).items()},
-             **{f"world.{k}": v for k, v in flatten(WorldParams()).items()}}
+             **{f"world.{k}": v for k, v in flatten(WorldParams()).items()},
+             **{f"link.{k}": v for k, v in flatten(LinkFaultParams()).items()}}
     parts = [HEAD,
-             table("The UAV model (`/**`: world and agents)", model, AGENT_DOCS),
-             table("World node (`uav_search_world world`, block `world`)", world, WORLD_DOCS),
-             table("Agent node (`uav_search_agent agent`, one per UAV, block `/**/agent`)",
+             table("The UAV model (world and agents)", model, AGENT_DOCS),
+             table("Bounds on inbound messages (world and agents)",
+                   {f"bounds.{k}": v for k, v in flatten(MessageBounds()).items()}, BOUNDS_DOCS),
+             table("World node (`uav_search_world world`)", world, WORLD_DOCS),
+             table("Agent node (`uav_search_agent agent`, one per UAV)",
                    {k: v for k, v in agent.items() if k not in model}, AGENT_DOCS),
-             table("Recorder node (`uav_search_tools record`, block `recorder`)", flatten(RecorderParams()),
-                   RECORDER_DOCS),
-             table("Live monitor (`uav_search_tools watch`, block `watch`)", flatten(WatchParams()), WATCH_DOCS)]
+             table("Recorder node (`uav_search_tools record`)", flatten(RecorderParams()), RECORDER_DOCS),
+             table("Live monitor (`uav_search_tools watch`)", flatten(WatchParams()), WATCH_DOCS)]
     return "\n".join(parts) + "\n"
 
 

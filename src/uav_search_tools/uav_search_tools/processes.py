@@ -53,13 +53,18 @@ class ProcessGroup:
     """Child processes, each in its own session so that nothing is left behind."""
 
     def __init__(self, env):
-        self.env, self.procs = env, {}
+        self.env, self.procs, self.argv = env, {}, {}
 
-    def start(self, name, argv, log_path=None):
-        out = open(log_path, "w") if log_path else subprocess.DEVNULL
+    def start(self, name, argv, log_path=None, append=False):
+        out = open(log_path, "a" if append else "w") if log_path else subprocess.DEVNULL
+        self.argv[name] = argv
         self.procs[name] = subprocess.Popen(argv, env=self.env, stdout=out, stderr=subprocess.STDOUT,
                                             start_new_session=True, preexec_fn=_die_with_parent)
         return self.procs[name]
+
+    def restart(self, name, log_path=None):
+        """Start ``name`` again with the same command line, its log appended to."""
+        return self.start(name, self.argv[name], log_path, append=True)
 
     def first_exit(self, poll=0.1, ignore=(), on_poll=None):
         """Block until a child (not in ``ignore``) exits; return (name, returncode).

@@ -7,6 +7,11 @@ waits for it to end; stops every process (also on Ctrl-C or when a node dies);
 and leaves the results in the output directory: metrics.jsonl, summary.json
 (with its status: completed, interrupted or aborted), scenario.yaml, sets.jsonl,
 the Fig. 4 map and Fig. 5 curves (map.png, curves.png) and one log per node.
+Each mission gets its own keystore (<out>/keys: a key per participant, a new
+mission id), and every message is signed and checked (docs/security.md). A
+node that dies is reported and restarted with the same id (``--no-restart``
+to stop the mission instead); the mission goes on without it meanwhile, and
+the restarted agent rejoins through fusion.
 With ``--record``, a recorder node writes every topic to a rosbag2 recording;
 the world and the agents wait for it before step 0, and the launcher waits for
 it to hold the last step before stopping. Exit code: 0 if the mission
@@ -22,6 +27,7 @@ import time
 from ament_index_python.packages import get_package_share_directory
 
 from uav_search_agent.dynamics import DynamicsParams
+from uav_search_agent.signing import create_keystore
 from uav_search_world.scenario import Scenario
 
 from .processes import DomainLock, ProcessGroup, executable
@@ -43,6 +49,11 @@ def parse_args(argv):
                     help="record every topic to a rosbag2 recording (default <out>/recording)")
     ap.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="recording format")
     ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
+    ap.add_argument("--no-restart", action="store_true", help="stop the mission when an agent dies")
+    ap.add_argument("--max-restarts", type=int, default=3, help="restarts per agent (default 3)")
+    ap.add_argument("--link-loss", type=float, default=0.0, help="relay fault model: loss probability per copy")
+    ap.add_argument("--link-delay", type=int, default=0, help="relay fault model: largest delay, steps")
+    ap.add_argument("--link-duplication", type=float, default=0.0, help="relay fault model: duplication probability")
     args = ap.parse_args(argv)
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
@@ -51,10 +62,12 @@ def parse_args(argv):
     return args
 
 
-def _wait_for_the_end(group, out, show):
+def _wait_for_the_end(group, out, show, restarts):
     """Exit code of the mission: the world's, once the recorder (if any) holds
     everything. Agents leave once the world says the mission is over, and the
-    recorder once it holds every step: those exits (code 0) are expected."""
+    recorder once it holds every step: those exits (code 0) are expected. An
+    agent that dies before is restarted while ``restarts`` (name -> restarts
+    left) allows; any other death stops the mission."""
     summary = os.path.join(out, "summary.json")
     ended = set()
     while True:
@@ -64,8 +77,15 @@ def _wait_for_the_end(group, out, show):
         if rc == 0 and (name == "recorder" or os.path.exists(summary)):
             ended.add(name)
             continue
-        print(f"\nstart: {name} exited with code {rc} before the mission ended; stopping "
-              f"(see {os.path.join(out, name + '.log')})", file=sys.stderr)
+        log = os.path.join(out, name + ".log")
+        if restarts.get(name, 0) > 0 and not os.path.exists(summary):
+            restarts[name] -= 1
+            print(f"\nstart: {name} exited with code {rc}; restarting it ({restarts[name]} restart(s) left; "
+                  f"see {log})", file=sys.stderr)
+            group.restart(name, log)
+            continue
+        print(f"\nstart: {name} exited with code {rc} before the mission ended; stopping (see {log})",
+              file=sys.stderr)
         return 1
     if rc != 0:
         return rc
@@ -84,9 +104,14 @@ def _terminate(signum, frame):
 
 def _node_argv(args, params_file, out, fleet, extra):
     """{process name: argv} of the world and the agents."""
+    keys = os.path.join(out, "keys")
+    create_keystore(keys, fleet, force=True)           # a new mission id, new keys
+    extra = [*extra, "-p", f"keystore:={keys}"]
     world = [executable("uav_search_world", "world"), "--ros-args", "--params-file", params_file,
              "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}", "-p", f"mode:={args.mode}",
-             "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}", *extra]
+             "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}",
+             "-p", f"link.loss:={float(args.link_loss)}", "-p", f"link.max_delay:={args.link_delay}",
+             "-p", f"link.duplication:={float(args.link_duplication)}", "-p", f"link.seed:={args.seed}", *extra]
     model = []
     if args.scenario_file:      # world and agents search the scenario's region X_T
         region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
@@ -96,6 +121,7 @@ def _node_argv(args, params_file, out, fleet, extra):
     for i in fleet:
         procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", params_file,
                             "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
+                            "-p", f"stats_file:={os.path.join(out, f'uav{i}.stats.json')}",
                             *model, *extra, "-r", f"__ns:=/uav{i}"]
     return procs
 
@@ -108,7 +134,17 @@ def _start_recorder(group, args, out, fleet, params_file):
                              "-p", f"steps:={steps}"], os.path.join(out, "recorder.log"))
 
 
-def _report(out, code, t0, figures):
+def _agent_stats(out):
+    """What each agent measured (delivery latency, late fusions, its rejections)."""
+    stats = {}
+    for name in sorted(os.listdir(out)):
+        if name.endswith(".stats.json"):
+            with open(os.path.join(out, name)) as f:
+                stats[name.split(".")[0]] = json.load(f)
+    return stats
+
+
+def _report(out, code, t0, figures, restarts):
     """Finish summary.json, write the figures, print the human summary; the final exit code."""
     path = os.path.join(out, "summary.json")
     if not os.path.exists(path):
@@ -117,6 +153,8 @@ def _report(out, code, t0, figures):
     with open(path) as f:
         summary = json.load(f)
     summary["launcher_wall_time"] = time.monotonic() - t0
+    summary["restarts"] = restarts
+    summary["agents"] = _agent_stats(out)
     if figures and summary.get("steps"):
         from .plot import mission_figures
         summary["figures"] = [os.path.basename(p) for p in mission_figures(out)]
@@ -132,7 +170,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
     os.makedirs(out, exist_ok=True)
-    for stale in ("summary.json", "metrics.jsonl"):
+    for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
         if os.path.exists(os.path.join(out, stale)):
             os.remove(os.path.join(out, stale))
     params_file = args.params_file or os.path.join(get_package_share_directory("uav_search_tools"), "config",
@@ -154,6 +192,7 @@ def main(argv=None):
             progress.update(rec)
 
     code = 1
+    restarts = {f"uav{i}": 0 if args.no_restart else args.max_restarts for i in fleet}
     try:
         extra = []
         if args.record is not None:
@@ -161,7 +200,7 @@ def main(argv=None):
             extra = ["-p", "extra_subscribers:=1"]
         for name, argv in _node_argv(args, params_file, out, fleet, extra).items():
             group.start(name, argv, os.path.join(out, f"{name}.log"))
-        code = _wait_for_the_end(group, out, show)
+        code = _wait_for_the_end(group, out, show, restarts)
     except KeyboardInterrupt:
         print("\nstart: interrupted; stopping every node (the world writes what it has)", file=sys.stderr)
         code = 130
@@ -172,7 +211,8 @@ def main(argv=None):
         lock.release()
         show()
         progress.close()
-    return _report(out, code, t0, not args.no_figures)
+    return _report(out, code, t0, not args.no_figures,
+                   {n: args.max_restarts - left for n, left in restarts.items()})
 
 
 if __name__ == "__main__":

@@ -4,15 +4,7 @@ latency. ``figures`` gives them as the summary's medians and percentiles.
 """
 import time
 
-
-def _median(values):
-    v = sorted(values)
-    return v[len(v) // 2]
-
-
-def _p99(values):
-    v = sorted(values)
-    return v[int(0.99 * (len(v) - 1))]
+from uav_search_agent.percentiles import median as _median, p99 as _p99
 
 
 class MissionStats:

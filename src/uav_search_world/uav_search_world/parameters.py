@@ -7,7 +7,7 @@ means and which values it takes (ros_params makes the descriptors).
 from dataclasses import dataclass
 import math
 
-from uav_search_agent.parameters import MODEL_DOCS
+from uav_search_agent.parameters import BOUNDS_DOCS, MODEL_DOCS, require_keystore
 from uav_search_agent.params_io import Doc
 
 from .step_loop import MODES
@@ -25,6 +25,7 @@ class WorldNodeParams:
     publish_truth: bool = True
     extra_subscribers: int = 0
     sets_steps: tuple = (-1,)
+    keystore: str = ""
 
     def validate(self):
         if self.mode not in MODES:
@@ -32,6 +33,7 @@ class WorldNodeParams:
         for name in ("duration", "control_timeout", "start_timeout"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"{name} must be a number > 0, got {getattr(self, name)}")
+        require_keystore(self.keystore)
         return self
 
 
@@ -48,6 +50,14 @@ DOCS = {
     "extra_subscribers": Doc("subscribers besides the agents every topic waits for before step 0 (1 with a "
                              "recorder)", "", 0, 100),
     "sets_steps": Doc("steps whose shared sets go to sets.jsonl (figures, verify); -1 is the last step", ""),
+    "keystore": Doc("the mission's keystore folder (`./uavs keys create`): the world's private key (id 0), the "
+                    "fleet's public keys and the mission id; the node refuses to start without it", ""),
+    "link.loss": Doc("relay fault model: probability that a copy to one receiver is lost", "", 0.0, 0.999999),
+    "link.max_delay": Doc("relay fault model: each copy is delivered 0..this many steps late", "steps", 0, 1000),
+    "link.duplication": Doc("relay fault model: probability that a copy is delivered twice", "", 0.0, 0.999999),
+    "link.reorder": Doc("relay fault model: delayed copies may overtake each other (false: FIFO per link)", ""),
+    "link.seed": Doc("relay fault model: seed of the per-link draws", "", 0, 2**31 - 1),
+    **BOUNDS_DOCS,
     "scenario.region": Doc("X_T: [min_x, min_y, max_x, max_y]; must equal estimator.region", "m"),
     "scenario.altitude": Doc("UAV flight altitude", "m", 1.0, 10000.0),
     "scenario.obstacle_count": Doc("number of box obstacles", "", 0, 1000),

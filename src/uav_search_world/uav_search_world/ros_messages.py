@@ -23,10 +23,11 @@ def _stamped(m, stamp):
     return m
 
 
-def mission_state_msg(state, status, step, steps, ids, region, uav_model, stamp=None):
+def mission_state_msg(state, status, step, steps, ids, region, uav_model, mission_id, mode, period, stamp=None):
     """MissionState: state is MissionState.RUNNING or FINISHED; uav_model a {name: value} dict."""
     m = MissionState(state=state, status=status, step=int(step), steps=int(steps), uav_ids=[int(i) for i in ids],
-                     region=[float(v) for v in region], uav_model=json.dumps(uav_model, sort_keys=True))
+                     region=[float(v) for v in region], uav_model=json.dumps(uav_model, sort_keys=True),
+                     mission_id=mission_id, mode=mode, period=float(period))
     return _stamped(m, stamp)
 
 

@@ -7,32 +7,34 @@ invariant), ResultsWriter and MissionStats. Topics: docs/messages.md.
       /world/ground_truth, /clock, /world/markers (RViz, while subscribed)
 """
 import json
-import math
 import sys
 import time
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
 from uav_search_agent.dynamics import DynamicsParams
 from uav_search_agent.estimator import EstimatorParams
+from uav_search_agent.message_bounds import MessageBounds
 from uav_search_agent.parameters import uav_model
 from uav_search_agent.params_io import build
 from uav_search_agent.rejections import RejectionLog
 from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.ros_main import run
-from uav_search_agent.ros_messages import estimate_from_msg, plan_from_msg
+from uav_search_agent.ros_messages import Limits, control_from_msg, estimate_from_msg, plan_from_msg
 from uav_search_agent.ros_params import declare_all
 from uav_search_agent.ros_qos import STEP, latched
+from uav_search_agent.ros_signing import signed_bytes_of, verified
+from uav_search_agent.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
 from uav_search_agent.seeker import ConeGeometry, SeekerParams
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
 
+from .link_faults import FaultyLinks, LinkFaultParams
 from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
 from .parameters import DOCS, WorldNodeParams
@@ -49,6 +51,10 @@ class WorldNode(Node):
     def __init__(self, **kwargs):
         super().__init__("world", **kwargs)
         self.p = build(WorldNodeParams(), declare_all(self, WorldNodeParams(), DOCS))
+        self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
+        self.mission_id = read_mission_id(self.p.keystore)
+        self.bounds = build(MessageBounds(), declare_all(self, MessageBounds(), DOCS, "bounds."))
+        self.faults = FaultyLinks(build(LinkFaultParams(), declare_all(self, LinkFaultParams(), DOCS, "link.")))
         self._load_model()
         self.period = self.model.dynamics.period
         self.steps = int(round(self.p.duration / self.period))
@@ -87,6 +93,13 @@ class WorldNode(Node):
                              f"region {list(self.scenario.params.region)}: the UAVs would search another region")
         self.world = World(self.scenario, wparams, self.model.seeker, self.model.dynamics,
                            self.model.estimator.noise_bound)
+        self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
+        if abs(self.bounds.altitude - self.scenario.params.altitude) > 1e-9:
+            raise ValueError(f"bounds.altitude {self.bounds.altitude:g} is not the scenario's altitude "
+                             f"{self.scenario.params.altitude:g}")
+        if len(self.scenario.targets) > self.bounds.max_targets or any(
+                t.target_id > self.bounds.max_target_id for t in self.scenario.targets):
+            raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
 
     def _make_topics(self):
         self.pub_obs, self.pub_inbox_e, self.pub_inbox_p = {}, {}, {}
@@ -94,7 +107,8 @@ class WorldNode(Node):
             self.pub_obs[i] = self.create_publisher(Observation, f"/uav{i}/observation", STEP)
             self.pub_inbox_e[i] = self.create_publisher(SharedEstimate, f"/uav{i}/inbox/estimate", STEP)
             self.pub_inbox_p[i] = self.create_publisher(PlannedInputs, f"/uav{i}/inbox/plan", STEP)
-            self.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: self.on_control(i, m), STEP)
+            self.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: self.on_control(i, m), STEP,
+                                     raw=True)
             # the relay takes and forwards the serialized bytes: no conversion per receiver
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
                                      lambda raw, info, i=i: self.on_estimate(i, raw, info), STEP, raw=True)
@@ -111,12 +125,13 @@ class WorldNode(Node):
     def records(self):
         return self.metrics.records
 
-    def reject(self, kind, reason):
-        self.rejections.reject(kind, reason)       # also called from the metrics thread (GIL-atomic enough)
+    def reject(self, kind, reason, sender=None):
+        self.rejections.reject(kind, reason, sender)    # also called from the metrics thread
 
     def publish_mission(self, state, status):
-        self.pub_mission.publish(mission_state_msg(state, status, self.world.step_index, self.steps, self.ids,
-                                                   self.scenario.params.region, uav_model(self.model)))
+        m = mission_state_msg(state, status, self.world.step_index, self.steps, self.ids, self.scenario.params.region,
+                              uav_model(self.model), self.mission_id, self.p.mode, self.period)
+        self.pub_mission.publish(signed_bytes_of(m, "mission", m.step, self.signer))
 
     # --- start-up: every agent on the graph ----------------------------------------
     def agents_ready(self):
@@ -167,7 +182,9 @@ class WorldNode(Node):
         for i in self.ids:
             obs = w.observe(i)
             footprints[i] = footprint_polygon(obs)
-            self.pub_obs[i].publish(observation_msg(obs, nb[i], footprints[i], w.noise_bound, stamp))
+            self.pub_obs[i].publish(signed_bytes_of(observation_msg(obs, nb[i], footprints[i], w.noise_bound, stamp),
+                                                    "observation", k, self.signer))
+        self.deliver(k)                  # what the faulty links delayed to this step
         if self.pub_markers.get_subscription_count() > 0:          # RViz, only while someone looks
             self.pub_markers.publish(world_markers(
                 self.scenario.obstacles, [(t.target_id, t.x, t.y) for t in self.scenario.targets],
@@ -192,24 +209,34 @@ class WorldNode(Node):
             self.begin_step()
 
     # --- incoming ----------------------------------------------------------------------
-    def _current(self, kind, i, step):
-        """True if a message of UAV i for ``step`` is for the current step; else rejected."""
-        k = self.world.step_index
-        if self.finished or not self.loop.started or step != k:
-            self.reject(kind, f"UAV {i} {kind} for step {step}, world at step {k}")
-            return False
-        return True
+    def _verified(self, raw, cls, kind, i):
+        """The message UAV i sent on its own topic, once size and signature check (by i's key)."""
+        try:
+            return verified(raw, cls, kind, self.verifier, lambda m: i, lambda m: m.step, self.bounds.max_message_bytes)
+        except MessageError as exc:
+            self.reject(kind, f"on UAV {i}'s topic: {exc}", i)
+            return None
 
-    def on_control(self, i, m):
-        if self.finished:
+    def _accepted(self, kind, i, m, claimed, old_ok=False):
+        """UAV i's signed message names i and the current step (or, ``old_ok``, an earlier one)."""
+        k = self.world.step_index
+        if claimed != i:
+            self.reject(kind, f"on /uav{i}/ topics but names UAV {claimed}", i)
+        elif self.finished or not self.loop.started or m.step > k or (m.step < k and not old_ok):
+            self.reject(kind, f"UAV {i} {kind} for step {m.step}, world at step {k}", i)
+        else:
+            return True
+        return False
+
+    def on_control(self, i, raw):
+        m = self._verified(raw, ControlCommand, "control", i)
+        if m is None or not self._accepted("control", i, m, m.uav_id):
             return
-        if m.uav_id != i:
-            return self.reject("control", f"on /uav{i}/control but uav_id is {m.uav_id}")
-        if not self._current("control", i, m.step):
-            return
-        if not math.isfinite(m.input):
-            return self.reject("control", f"UAV {i} non-finite input")
-        self.controls[i] = float(m.input)
+        try:
+            u = control_from_msg(m, self.limits)
+        except MessageError as exc:
+            return self.reject("control", f"UAV {i}: {exc}", i)
+        self.controls[i] = u
         self.loop.arrive("control", i)
         if len(self.controls) == len(self.ids):
             self.stats.mark("controls")
@@ -219,38 +246,33 @@ class WorldNode(Node):
         if self.p.mode == "lockstep":
             self.tick()
 
-    def _deserialize(self, raw, cls, kind, i):
-        try:
-            return deserialize_message(raw, cls)
-        except Exception as exc:  # a payload that is not a valid CDR message of this type
-            self.reject(kind, f"UAV {i}: undeserializable message: {exc}")
-            return None
-
     def _receivers(self, i):
         """UAV i's neighbours in range at the current step (eq. 6)."""
         return [b if a == i else a for a, b, _ in self.links if i in (a, b)]
 
-    def _relayed(self, kind, info):
-        if info:
+    def relay(self, kind, i, raw, info):
+        """Hand UAV i's message to its neighbours in range, through the (faulty) links."""
+        receivers = self._receivers(i)
+        self.faults.submit(self.world.step_index, i, receivers, (kind, raw), kind)
+        self.deliver(self.world.step_index)
+        if receivers and info:
             self.stats.relayed(kind, info["source_timestamp"], info["received_timestamp"], time.time_ns())
 
+    def deliver(self, k):
+        for r, _, (kind, raw) in self.faults.due(k):
+            (self.pub_inbox_e if kind == "estimate" else self.pub_inbox_p)[r].publish(raw)
+
     def on_estimate(self, i, raw, info=None):
-        """Relay UAV i's estimate (serialized) to its neighbours at this step (eq. 6).
-        The relay checks who sent it and when; the receivers check the content
-        themselves, and the world decodes it for the metrics off the critical path."""
-        m = self._deserialize(raw, SharedEstimate, "estimate", i)
-        if m is None:
-            return
+        """Relay UAV i's signed estimate to its neighbours (eq. 6), late ones too (fusing an
+        older estimate is sound); the receivers check the content themselves, the
+        world decodes it for the metrics off the critical path."""
         self.stats.estimate_bytes.append(len(raw))
-        if m.sender_id != i:
-            return self.reject("estimate", f"on /uav{i}/outbox/estimate but sender_id is {m.sender_id}")
-        if not self._current("estimate", i, m.step):
+        m = self._verified(raw, SharedEstimate, "estimate", i)
+        if m is None or not self._accepted("estimate", i, m, m.sender_id, old_ok=True):
             return
-        receivers = self._receivers(i)
-        for r in receivers:
-            self.pub_inbox_e[r].publish(raw)
-        if receivers:
-            self._relayed("estimate", info)
+        self.relay("estimate", i, raw, info)
+        if m.step < self.world.step_index:
+            return
         self.stats.mark(f"estimate_{i}")
         self.estimates[i] = m             # decoded for the metrics once the next step is under way
         self.loop.arrive("estimate", i)
@@ -259,24 +281,16 @@ class WorldNode(Node):
         self.tick_lockstep()
 
     def on_plan(self, i, raw, info=None):
-        """Relay UAV i's plan (serialized) to its neighbours at this step, after checking it."""
-        m = self._deserialize(raw, PlannedInputs, "plan", i)
-        if m is None:
+        """Relay UAV i's signed plan to its neighbours at this step, after checking its bounds."""
+        m = self._verified(raw, PlannedInputs, "plan", i)
+        if m is None or not self._accepted("plan", i, m, m.uav_id):
             return
-        if m.uav_id != i:
-            return self.reject("plan", f"on /uav{i}/outbox/plan but uav_id is {m.uav_id}")
-        if not self._current("plan", i, m.step):
-            return
-        self.stats.mark(f"plan_{i}")
         try:
-            plan_from_msg(m)
+            plan_from_msg(m, self.limits)
         except MessageError as exc:
-            return self.reject("plan", f"UAV {i}: {exc}")
-        receivers = self._receivers(i)
-        for r in receivers:
-            self.pub_inbox_p[r].publish(raw)
-        if receivers:
-            self._relayed("plan", info)
+            return self.reject("plan", f"UAV {i}: {exc}", i)
+        self.stats.mark(f"plan_{i}")
+        self.relay("plan", i, raw, info)
         self.loop.arrive("plan", i)
         self.tick_lockstep()
 
@@ -302,6 +316,7 @@ class WorldNode(Node):
         summary = summarize(records, self.scenario, wall, self.period)
         summary.update({"mode": self.p.mode, "missed_controls": self.loop.missed_controls,
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
+                        "relay_faults": dict(self.faults.counts), "mission_id": self.mission_id,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
         self.summary = self.writer.finish(outcome(summary, status))
