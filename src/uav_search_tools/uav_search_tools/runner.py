@@ -7,12 +7,16 @@ Per step k, exactly as the distributed system does it:
   4. agents plan in order of UAV id, each using the plans of the lower-id
      neighbours in range (eq. 24);
   5. the world applies every UAV's first input.
-Deterministic for a seed.
+Estimates and plans between UAVs pass through the relay's fault model
+(``link``: loss, delay in steps, duplication; none by default): a delayed
+estimate is fused when it arrives (sound: docs/model.md), a plan that is
+late is of no use and dropped. Deterministic for a seed.
 """
 from dataclasses import dataclass, field, replace
 import time
 
 from uav_search_agent.agent import Agent, AgentParams
+from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
 from uav_search_world.truth import step_metrics, summarize
@@ -26,6 +30,7 @@ class MissionParams:
     check_invariant: bool = True
     agent: AgentParams = field(default_factory=AgentParams)
     world: WorldParams = field(default_factory=WorldParams)
+    link: LinkFaultParams = field(default_factory=LinkFaultParams)
 
 
 def agent_params_for(scenario, mission):
@@ -45,6 +50,7 @@ class Mission:
         self.period = ap.dynamics.period
         self.timing = {"estimator": [], "mpc": []}
         self.union_caches = {}
+        self.estimate_links, self.plan_links = FaultyLinks(params.link), FaultyLinks(params.link)
 
     def step(self):
         """One lockstep period; returns the per-step record."""
@@ -59,15 +65,21 @@ class Mission:
         shared = {i: a.estimate() for i, a in self.agents.items()}
         self.last_shared = shared                 # what each UAV shared at step k (tests, recordings)
         record = self.metrics(k, shared)
-        for i, agent in self.agents.items():
-            t0 = time.perf_counter()
+        for i in self.agents:
             for n in sorted(neighbours[i]):
-                agent.fuse(shared[n])
-            self.timing["estimator"].append(est_time[i] + time.perf_counter() - t0)
+                self.estimate_links.submit(k, n, [i], shared[n], "estimate")
+        for r, _, est in self.estimate_links.due(k):
+            t0 = time.perf_counter()
+            self.agents[r].fuse(est)
+            est_time[r] += time.perf_counter() - t0
+        self.timing["estimator"].extend(est_time[i] for i in self.agents)
         plans, inputs = {}, {}
         for i in sorted(self.agents):
             t0 = time.perf_counter()
-            lower = [plans[n] for n in sorted(neighbours[i]) if n < i]
+            for n in sorted(neighbours[i]):
+                if n < i:
+                    self.plan_links.submit(k, n, [i], (k, plans[n]), "plan")
+            lower = [p for r, _, (kp, p) in self.plan_links.due(k) if r == i and kp == k]
             seq = self.agents[i].plan(lower)
             self.timing["mpc"].append(time.perf_counter() - t0)
             plans[i] = (w.states[i], seq)

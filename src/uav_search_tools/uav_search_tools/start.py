@@ -51,6 +51,8 @@ def parse_args(argv):
     ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
     ap.add_argument("--no-restart", action="store_true", help="stop the mission when an agent dies")
     ap.add_argument("--max-restarts", type=int, default=3, help="restarts per agent (default 3)")
+    ap.add_argument("--wait-timeout", type=float, default=None,
+                    help="agents' wait_timeout, s (default: the parameter file's)")
     ap.add_argument("--link-loss", type=float, default=0.0, help="relay fault model: loss probability per copy")
     ap.add_argument("--link-delay", type=int, default=0, help="relay fault model: largest delay, steps")
     ap.add_argument("--link-duplication", type=float, default=0.0, help="relay fault model: duplication probability")
@@ -122,6 +124,7 @@ def _node_argv(args, params_file, out, fleet, extra):
         procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", params_file,
                             "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
                             "-p", f"stats_file:={os.path.join(out, f'uav{i}.stats.json')}",
+                            *(["-p", f"wait_timeout:={float(args.wait_timeout)}"] if args.wait_timeout else []),
                             *model, *extra, "-r", f"__ns:=/uav{i}"]
     return procs
 
