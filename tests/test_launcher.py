@@ -132,3 +132,50 @@ def test_a_killed_launcher_takes_its_nodes_along(tmp_path):
     p.kill()                                   # SIGKILL: the launcher cannot clean up itself
     p.wait()
     _wait_gone(kids)
+
+
+def _wait_for_step(out, step, p, timeout=120):
+    metrics = out / "metrics.jsonl"
+    deadline = time.monotonic() + timeout
+    while not (metrics.exists() and len(metrics.read_text().splitlines()) > step):
+        assert time.monotonic() < deadline and p.poll() is None
+        time.sleep(0.05)
+
+
+def test_a_stalled_agent_in_realtime_costs_only_its_own_controls(tmp_path):
+    """SIGSTOP of UAV 3 for 3 s in realtime: the others publish a control every
+    period (they wait for it at most 0.6 T); UAV 3 misses its own and catches up."""
+    out = tmp_path / "stall"
+    p = _start(out, "--mode", "realtime", "--no-figures", duration=12, stdout=subprocess.PIPE,
+               stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(out, p)
+    victim = _uav3(kids)
+    _wait_for_step(out, 4, p)
+    os.kill(victim, signal.SIGSTOP)
+    time.sleep(3.0)                    # the stall itself (not a synchronisation)
+    os.kill(victim, signal.SIGCONT)
+    stdout, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err + stdout
+    s = json.loads((out / "summary.json").read_text())
+    missed = {int(k): v for k, v in s["missed_controls_by_uav"].items()}
+    assert s["status"] == "completed" and s["invariant_violations"] == 0
+    assert missed.get(3, 0) >= 4                                   # about 6 periods stalled
+    assert sum(v for k, v in missed.items() if k != 3) <= 2, missed   # the others flew on
+
+
+def test_a_stalled_agent_in_lockstep_costs_one_timeout_and_is_counted(tmp_path):
+    out = tmp_path / "stall"
+    p = _start(out, "--control-timeout", "1.0", "--wait-timeout", "0.5", "--no-figures", duration=10,
+               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(out, p)
+    victim = _uav3(kids)
+    os.kill(victim, signal.SIGSTOP)
+    time.sleep(3.0)                    # the stall itself
+    os.kill(victim, signal.SIGCONT)
+    stdout, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err + stdout
+    s = json.loads((out / "summary.json").read_text())
+    missed = {int(k): v for k, v in s["missed_controls_by_uav"].items()}
+    assert s["status"] == "completed" and s["invariant_violations"] == 0 and s["steps"] == 20
+    assert 1 <= s["control_timeouts"] <= 2 and missed.get(3, 0) >= 1
+    assert sum(v for k, v in missed.items() if k != 3) == 0, missed

@@ -51,6 +51,8 @@ def parse_args(argv):
     ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
     ap.add_argument("--no-restart", action="store_true", help="stop the mission when an agent dies")
     ap.add_argument("--max-restarts", type=int, default=3, help="restarts per agent (default 3)")
+    ap.add_argument("--control-timeout", type=float, default=None,
+                    help="the world's control_timeout, s (default: the parameter file's)")
     ap.add_argument("--wait-timeout", type=float, default=None,
                     help="agents' wait_timeout, s (default: the parameter file's)")
     ap.add_argument("--link-loss", type=float, default=0.0, help="relay fault model: loss probability per copy")
@@ -113,7 +115,8 @@ def _node_argv(args, params_file, out, fleet, extra):
              "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}", "-p", f"mode:={args.mode}",
              "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}",
              "-p", f"link.loss:={float(args.link_loss)}", "-p", f"link.max_delay:={args.link_delay}",
-             "-p", f"link.duplication:={float(args.link_duplication)}", "-p", f"link.seed:={args.seed}", *extra]
+             "-p", f"link.duplication:={float(args.link_duplication)}", "-p", f"link.seed:={args.seed}", *extra,
+             *(["-p", f"control_timeout:={float(args.control_timeout)}"] if args.control_timeout else [])]
     model = []
     if args.scenario_file:      # world and agents search the scenario's region X_T
         region = [float(v) for v in Scenario.load(args.scenario_file).params.region]

@@ -17,6 +17,7 @@ plan and its control (the relay needs the first two, the dynamics the third).
 The caller reports arrivals (``arrive``) and polls (``poll``) with the time;
 ``poll`` says what to do and the loop keeps the counts for the summary.
 """
+from collections import Counter
 from dataclasses import dataclass, field
 
 MODES = ("lockstep", "realtime")
@@ -47,6 +48,7 @@ class StepLoop:
         self.arrived = {kind: set() for kind in KINDS}
         self.lost = set()
         self.missed_controls = 0          # controls the world had to replace, every mode
+        self.missed_by_uav = Counter()
         self.timeouts = 0                 # lockstep steps that ended on control_timeout
 
     def begin(self, step, now):
@@ -90,6 +92,7 @@ class StepLoop:
         missed = [i for i in self.ids if i not in self.arrived["control"]]
         end = StepEnd(self.step, late=self.late(), missed_controls=missed, timed_out=timed_out)
         self.missed_controls += len(missed)
+        self.missed_by_uav.update(missed)
         if timed_out and self.mode == "lockstep":
             self.timeouts += 1
         if timed_out and self.step > 0:

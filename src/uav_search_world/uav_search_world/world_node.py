@@ -315,6 +315,7 @@ class WorldNode(Node):
         wall = time.monotonic() - (self.t_first_step or self.loop.t_created)
         summary = summarize(records, self.scenario, wall, self.period)
         summary.update({"mode": self.p.mode, "missed_controls": self.loop.missed_controls,
+                        "missed_controls_by_uav": {str(i): n for i, n in sorted(self.loop.missed_by_uav.items())},
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
                         "relay_faults": dict(self.faults.counts), "mission_id": self.mission_id,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
