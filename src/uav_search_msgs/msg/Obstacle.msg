@@ -1,3 +1,4 @@
 # An axis-aligned box obstacle standing on the ground, frame "map", m.
-float64[4] footprint      # [min_x, min_y, max_x, max_y]
+# [min_x, min_y, max_x, max_y]
+float64[4] footprint
 float64 height

@@ -6,7 +6,10 @@
 # set. The other fields summarise it for a person reading `ros2 topic echo`;
 # a receiver recomputes them from wkb and rejects the message if they differ.
 # Receivers reject payloads larger than 1 MiB or with more than 20000 vertices.
-float64 area           # m^2
-uint32 vertex_count    # exterior and interior ring vertices, closing points excluded
-float64[4] bounds      # [min_x, min_y, max_x, max_y] in m; all 0 for the empty set
+# m^2
+float64 area
+# exterior and interior ring vertices, closing points excluded
+uint32 vertex_count
+# [min_x, min_y, max_x, max_y] in m; all 0 for the empty set
+float64[4] bounds
 uint8[] wkb
