@@ -1,0 +1,374 @@
+"""Issue 8's attacks on messages, each by a rogue rclpy node on the same domain
+publishing on the real topics of a world + agents graph (test_nodes.Graph), and
+one hypothesis property test per inbound message type at each receiver.
+
+Each attack asserts the logged reason, that the victim ends exactly where an
+undisturbed run of the same scenario ends (the missions are deterministic:
+same seed, same mission), 0 invariant violations and a completed mission.
+The crash, stall and restart rows are in test_launcher.py and test_nodes.py."""
+import array
+import copy
+import math
+import time
+import tracemalloc
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings, strategies as st
+from shapely.geometry import box
+
+from helpers import spin_until
+from test_nodes import Graph, make_scenario, signed
+
+UAVS = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]     # neighbours all mission long
+DURATION, STEPS = 6.0, 12
+MIB = 1 << 20
+
+
+# --- helpers ----------------------------------------------------------------------------
+def rogue_node(g, ctx):
+    import rclpy
+    node = rclpy.create_node("rogue", context=ctx)
+    g.ex.add_node(node)
+    return node
+
+
+def publisher(node, cls, topic):
+    from uav_search_agent.ros_qos import STEP
+    return node.create_publisher(cls, topic, STEP)
+
+
+def matched(g, pub, n):
+    """Until ``n`` subscribers (the victim, the probe) match: nothing published is lost."""
+    spin_until(g.ex, lambda: pub.get_subscription_count() >= n)
+
+
+def rejected(node, kind, text, sender=any):
+    """How many ``kind`` messages ``node`` rejected for a reason whose category holds ``text``."""
+    return sum(n for (k, c, s), n in node.rejections.counts.items()
+               if k == kind and text in c and (sender is any or s == sender))
+
+
+def total(node):
+    return sum(node.rejections.counts.values())
+
+
+def all_explored(sender, step):
+    """The forgery of the issue: every unexplored set empty, no targets."""
+    from uav_search_msgs.msg import PolygonSet, SharedEstimate
+    return SharedEstimate(sender_id=sender, step=step, unexplored_sets=[PolygonSet(bounds=[0.0] * 4) for _ in range(8)])
+
+
+def rogue_keystore(tmp_path, keystore):
+    """Keys for the same ids and the same (public) mission id, not the fleet's."""
+    from uav_search_agent.signing import create_keystore, read_mission_id
+    path = str(tmp_path / "rogue_keys")
+    create_keystore(path, list(range(1, 9)), mission_id=read_mission_id(keystore))
+    return path
+
+
+def undisturbed(ctx, keystore, path):
+    """The same mission with nobody attacking: what the victims must end with."""
+    g = Graph(ctx, keystore, path, [1, 2], DURATION)
+    try:
+        g.run_to_end()
+        return {"records": copy.deepcopy(g.world.records), "inbox": {i: list(v) for i, v in g.inbox.items()},
+                "estimators": {i: a.agent.estimator for i, a in g.agents.items()}}
+    finally:
+        g.close()
+
+
+def completed_soundly(g):
+    g.run_to_end()
+    rec = g.world.records
+    assert len(rec) == STEPS and sum(r["invariant_violations"] for r in rec) == 0
+    assert g.world.summary["status"] == "completed" and not g.world.summary["failed"]
+
+
+def same_estimator(e, base):
+    assert np.all(shapely.equals_exact(e.unexplored.pieces, base.unexplored.pieces, 0.0))
+    assert e.targets.keys() == base.targets.keys()
+    assert all(shapely.equals_exact(e.targets[j], base.targets[j], 0.0) for j in e.targets)
+
+
+def unchanged_by_the_attack(g, base):
+    """Every UAV's sets and track, and the world's metrics, as in the undisturbed run."""
+    assert g.world.records == base["records"]         # Fig. 5 metrics and every UAV's state, step by step
+    for i, a in g.agents.items():
+        same_estimator(a.agent.estimator, base["estimators"][i])
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    return make_scenario(tmp_path, UAVS)[0]
+
+
+# --- the attacks of issue 8's table --------------------------------------------------------
+def test_unsigned_all_explored_estimate_before_the_start_and_mid_mission_is_rejected(ros_context, keystore,
+                                                                                     scenario):
+    from uav_search_msgs.msg import SharedEstimate
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    victim = g.agents[1]
+    rogue = rogue_node(g, ros_context)
+    pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
+    try:
+        g.ex.remove_node(g.world)                      # the world has not started
+        initial = victim.agent.estimator.unexplored.pieces.copy()
+        matched(g, pub, 2)
+        pub.publish(all_explored(2, 0))
+        spin_until(g.ex, lambda: total(victim) == 1)
+        assert victim.rejections.last == ("estimate", "unsigned message (no 64-byte signature)")
+        assert not g.world.loop.started and victim.step is None and victim.estimates == {}
+        assert np.all(shapely.equals_exact(victim.agent.estimator.unexplored.pieces, initial, 0.0))
+        g.ex.add_node(g.world)
+        spin_until(g.ex, lambda: (victim.step or 0) >= 4)
+        for step in (victim.step, victim.step + 1):
+            pub.publish(all_explored(2, step))
+        spin_until(g.ex, lambda: total(victim) == 3)
+        assert rejected(victim, "estimate", "unsigned message") == 3
+        completed_soundly(g)
+        unchanged_by_the_attack(g, base)
+        assert victim.agent.estimator.unexplored_area() > 0
+    finally:
+        g.close()
+
+
+def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are_rejected(ros_context, keystore,
+                                                                                          scenario, tmp_path):
+    """Senders 2-4 with keys not in the fleet; a genuine estimate re-stamped to a
+    later step fails its signature; replayed unchanged it is a late estimate,
+    fused by design (fusing an older valid estimate keeps the guarantee)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from uav_search_agent.ros_qos import STEP
+    from uav_search_msgs.msg import SharedEstimate
+    rogue_keys = rogue_keystore(tmp_path, keystore)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    victim = g.agents[1]
+    rogue = rogue_node(g, ros_context)
+    pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
+    genuine = []
+    rogue.create_subscription(SharedEstimate, "/uav1/inbox/estimate", genuine.append, STEP, raw=True)
+    try:
+        spin_until(g.ex, lambda: (victim.step or 0) >= 4 and pub.get_subscription_count() >= 3)
+        k = victim.step
+        for n, sender in enumerate((2, 3, 4), 1):
+            pub.publish(signed(rogue_keys, sender, all_explored(sender, k + 1), "estimate", k + 1))
+            spin_until(g.ex, lambda: total(victim) == n)
+            assert victim.rejections.last == (
+                "estimate", f"estimate rejected: bad signature from sender {sender} for estimate step {k + 1}")
+        old_raw = next(r for r in genuine if deserialize_message(r, SharedEstimate).step == 1)
+        restamped = deserialize_message(old_raw, SharedEstimate)
+        restamped.step = k + 1                         # the genuine signature kept
+        pub.publish(serialize_message(restamped))
+        spin_until(g.ex, lambda: total(victim) == 4)
+        assert victim.rejections.last == ("estimate", f"estimate rejected: bad signature from sender 2 for estimate "
+                                                      f"step {k + 1}")
+        late = victim.late_fused
+        pub.publish(old_raw)                           # replayed unchanged: a late, valid estimate
+        spin_until(g.ex, lambda: victim.late_fused == late + 1)
+        assert total(victim) == 4
+        completed_soundly(g)
+        assert victim.agent.estimator.unexplored_area() > 0
+    finally:
+        g.close()
+
+
+def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_path):
+    """Targets 1-10 in a 1 m box with a genuine estimate's unexplored sets: unsigned, and signed by a rogue key."""
+    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros_codec import polygon_set_msg
+    from uav_search_msgs.msg import SharedEstimate, TargetEstimate
+    rogue_keys = rogue_keystore(tmp_path, keystore)
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    victim = g.agents[1]
+    rogue = rogue_node(g, ros_context)
+    pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
+    try:
+        spin_until(g.ex, lambda: (victim.step or 0) >= 3 and pub.get_subscription_count() >= 2)
+        k = victim.step
+        forged = mc.estimate_msg(2, k + 1, g.agents[2].agent.estimate())
+        forged.targets = [TargetEstimate(target_id=j, set=polygon_set_msg(box(150, 150, 151, 151))) for j in range(1, 11)]
+        pub.publish(copy.deepcopy(forged))
+        pub.publish(signed(rogue_keys, 2, forged, "estimate", k + 1))
+        spin_until(g.ex, lambda: total(victim) == 2)
+        assert rejected(victim, "estimate", "unsigned message") == 1
+        assert victim.rejections.last == ("estimate", f"estimate rejected: bad signature from sender 2 for estimate "
+                                                      f"step {k + 1}")
+        completed_soundly(g)
+        unchanged_by_the_attack(g, base)
+    finally:
+        g.close()
+
+
+def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, scenario, tmp_path):
+    """Estimates claiming UAV 1 on /uav1/outbox/estimate: unsigned, signed by a rogue key,
+    and signed by UAV 2's own key: the world verifies by UAV 1's key, relays none of them."""
+    from uav_search_agent.ros_qos import STEP
+    from uav_search_msgs.msg import SharedEstimate
+    rogue_keys = rogue_keystore(tmp_path, keystore)
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    rogue = rogue_node(g, ros_context)
+    pub = publisher(rogue, SharedEstimate, "/uav1/outbox/estimate")
+    relayed = []
+    rogue.create_subscription(SharedEstimate, "/uav2/inbox/estimate", relayed.append, STEP, raw=True)
+    w = g.world
+    try:
+        spin_until(g.ex, lambda: w.world.step_index >= 3 and pub.get_subscription_count() >= 1)
+        k = w.world.step_index
+        forgeries = [all_explored(1, k)]
+        forgeries += [signed(ks, sender, all_explored(1, k), "estimate", k) for ks, sender in ((rogue_keys, 1),
+                                                                                             (keystore, 2))]
+        for n, m in enumerate(forgeries, 1):
+            pub.publish(m)
+            spin_until(g.ex, lambda: total(w) == n)
+        assert rejected(w, "estimate", "on UAV #'s topic: unsigned message", sender=1) == 1
+        assert rejected(w, "estimate", "on UAV #'s topic: estimate rejected: bad signature from sender #",
+                        sender=1) == 2
+        assert w.rejections.last == ("estimate", f"on UAV 1's topic: estimate rejected: bad signature from sender 1 "
+                                                 f"for estimate step {k}")
+        completed_soundly(g)
+        assert w.summary["rejections"]["by_sender"]["estimate"] == {"1": 3}
+        assert sorted(g.inbox[2]) == sorted(base["inbox"][2])      # the genuine copies, one per step, nothing else
+        assert not set(relayed) & set(forgeries[1:])
+        unchanged_by_the_attack(g, base)
+    finally:
+        g.close()
+
+
+def test_a_rogue_control_right_after_the_agents_own_is_never_applied(ros_context, keystore, scenario):
+    """After each of UAV 1's controls, a rogue one for the same step with the largest
+    input: unsigned, and signed by UAV 2's key. The world's UAV tracks are the undisturbed ones."""
+    from uav_search_agent.ros_qos import STEP
+    from uav_search_msgs.msg import ControlCommand
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    rogue = rogue_node(g, ros_context)
+    pub = publisher(rogue, ControlCommand, "/uav1/control")
+    sent = []
+    u_max = g.world.model.dynamics.input_bound
+
+    def after_the_agents_own(m):
+        if m.uav_id == 1 and not sent.count(m.step):   # the agent's own (the rogue hears itself too)
+            sent.extend([m.step, m.step])
+            pub.publish(ControlCommand(uav_id=1, step=m.step, input=u_max))
+            pub.publish(signed(keystore, 2, ControlCommand(uav_id=1, step=m.step, input=-u_max), "control", m.step))
+
+    rogue.create_subscription(ControlCommand, "/uav1/control", after_the_agents_own, STEP)
+    w = g.world
+    try:
+        spin_until(g.ex, lambda: pub.get_subscription_count() >= 2)  # the world and the rogue itself
+        completed_soundly(g)
+        spin_until(g.ex, lambda: len(sent) == 2 * STEPS and total(w) == len(sent))
+        assert rejected(w, "control", "on UAV #'s topic: unsigned message", sender=1) == STEPS
+        assert rejected(w, "control", "on UAV #'s topic: control rejected: bad signature from sender # for "
+                                      "control step #", sender=1) == STEPS
+        assert w.summary["missed_controls"] == 0
+        unchanged_by_the_attack(g, base)
+    finally:
+        g.close()
+
+
+def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(ros_context, keystore, scenario):
+    """A compromised UAV 2 signs plans starting at x = 1e300, altitude 1e6 and 3000 m:
+    rejected by bounds at the agent and at the world, quickly, without growing memory,
+    and the mission runs as undisturbed (no step timed out, no wait timed out)."""
+    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.dynamics import UavState
+    from uav_search_msgs.msg import PlannedInputs
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    victim, w = g.agents[1], g.world
+    rogue = rogue_node(g, ros_context)
+    to_agent = publisher(rogue, PlannedInputs, "/uav1/inbox/plan")
+    to_world = publisher(rogue, PlannedInputs, "/uav2/outbox/plan")
+    absurd = [(UavState(1e300, 150.0, 100.0), "|state.x| = 1e+300 m exceeds 1e+06 m"),
+              (UavState(150.0, 150.0, 1e6), "state.z = 1e+06 m is outside 100 +- 10 m"),
+              (UavState(150.0, 150.0, 3000.0), "state.z = 3000 m is outside 100 +- 10 m")]
+    try:
+        spin_until(g.ex, lambda: (victim.step or 0) >= 3 and victim.planned and to_agent.get_subscription_count() >= 1
+                   and to_world.get_subscription_count() >= 1)
+        k, kw = victim.step, w.world.step_index
+        tracemalloc.start()
+        worst = 0.0
+        for start, reason in absurd:
+            for node, call, step in ((victim, victim.on_plan, k), (w, lambda raw: w.on_plan(2, raw), kw)):
+                raw = signed(keystore, 2, mc.plan_msg(2, step, start, [0.0] * 6), "plan", step)
+                t0 = time.perf_counter()
+                call(raw)
+                worst = max(worst, time.perf_counter() - t0)
+                prefix = "UAV 2: " if node is w else ""
+                assert node.rejections.last == ("plan", f"{prefix}rejected: {reason}")
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert worst < w.period, f"a rejection took {worst:.3f} s, longer than a step"
+        assert peak < 4 * MIB, f"rejecting absurd plans allocated {peak / MIB:.1f} MiB"
+        assert rejected(victim, "plan", "rejected: ", sender=2) == 3 and rejected(w, "plan", "rejected: ", sender=2) == 3
+        for start, _ in absurd:                        # and the same over DDS, from the rogue node
+            to_agent.publish(signed(keystore, 2, mc.plan_msg(2, victim.step, start, [0.0] * 6), "plan", victim.step))
+            step = w.world.step_index
+            to_world.publish(signed(keystore, 2, mc.plan_msg(2, step, start, [0.0] * 6), "plan", step))
+        spin_until(g.ex, lambda: total(victim) == 6 and total(w) == 6)
+        assert rejected(victim, "plan", "rejected: ", sender=2) == 6
+        completed_soundly(g)
+        assert w.loop.timeouts == 0 and w.summary["missed_controls"] == 0
+        assert all(a.waits_timed_out == 0 for a in g.agents.values())
+        unchanged_by_the_attack(g, base)
+    finally:
+        g.close()
+
+
+def big_estimate(sender, step, template, targets=60, vertices=19999):
+    """A well-formed estimate of about 19 MB: ``targets`` phantom targets with ``vertices``-vertex sets."""
+    from uav_search_agent.ros_codec import polygon_set_msg
+    from uav_search_msgs.msg import TargetEstimate
+    t = np.linspace(0, 2 * np.pi, vertices, endpoint=False)
+    ring = shapely.Polygon(np.column_stack((150 + 50 * np.cos(t), 150 + 50 * np.sin(t))))
+    m = copy.deepcopy(template)
+    m.sender_id, m.step = sender, step
+    m.targets = [TargetEstimate(target_id=j, set=polygon_set_msg(ring)) for j in range(1, targets + 1)]
+    return m
+
+
+def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_relayed(ros_context, keystore,
+                                                                                        scenario, monkeypatch):
+    from uav_search_agent import ros_messages as mc, ros_signing
+    from uav_search_agent.ros_qos import STEP
+    from uav_search_msgs.msg import SharedEstimate
+    deserialized = []
+    real = ros_signing.deserialize_message
+    monkeypatch.setattr(ros_signing, "deserialize_message",
+                        lambda raw, cls: deserialized.append(len(raw)) or real(raw, cls))
+    base = undisturbed(ros_context, keystore, scenario)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    victim, w = g.agents[2], g.world
+    rogue = rogue_node(g, ros_context)
+    to_agent = publisher(rogue, SharedEstimate, "/uav2/inbox/estimate")     # UAV 2 hears it from "UAV 1"
+    to_world = publisher(rogue, SharedEstimate, "/uav2/outbox/estimate")    # the world would relay it to UAV 1
+    relayed = []
+    rogue.create_subscription(SharedEstimate, "/uav1/inbox/estimate", lambda raw: relayed.append(len(raw)), STEP,
+                              raw=True)
+    try:
+        spin_until(g.ex, lambda: w.world.step_index >= 3 and to_agent.get_subscription_count() >= 2
+                   and to_world.get_subscription_count() >= 1)
+        k = w.world.step_index
+        template = mc.estimate_msg(1, k, g.agents[1].agent.estimate())
+        for_agent = signed(keystore, 1, big_estimate(1, k, template), "estimate", k)
+        for_world = signed(keystore, 2, big_estimate(2, k, template), "estimate", k)
+        assert 19 * 10**6 < len(for_agent) < 20 * 10**6
+        to_agent.publish(for_agent)
+        to_world.publish(for_world)
+        spin_until(g.ex, lambda: total(victim) == 1 and total(w) == 1, timeout=60)
+        assert victim.rejections.last == (
+            "estimate", f"estimate of {len(for_agent)} bytes exceeds bounds.max_message_bytes {MIB}")
+        assert w.rejections.last == (
+            "estimate", f"on UAV 2's topic: estimate of {len(for_world)} bytes exceeds bounds.max_message_bytes {MIB}")
+        completed_soundly(g)
+        assert deserialized and max(deserialized) <= MIB
+        assert relayed and max(relayed) <= MIB
+        unchanged_by_the_attack(g, base)
+    finally:
+        g.close()
