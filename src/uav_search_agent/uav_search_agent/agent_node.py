@@ -121,9 +121,11 @@ class AgentNode(Node):
         if self.mission is None:
             try:
                 theirs = json.loads(msg.uav_model)
-            except ValueError:
-                return self.reject("mission", "uav_model is not JSON")
-            diff = model_mismatch(self.model, theirs)
+                if not isinstance(theirs, dict):
+                    raise ValueError("not an object")
+                diff = model_mismatch(self.model, theirs)
+            except (ValueError, TypeError, OverflowError):   # not JSON, not {name: value}, or numbers beyond float
+                return self.reject("mission", "uav_model is not a JSON object of the UAV model's values")
             if diff:
                 self.get_logger().error("the world's UAV model differs from this node's; refusing to fly: "
                                         + "; ".join(diff))
