@@ -9,6 +9,7 @@ The crash, stall and restart rows are in test_launcher.py and test_nodes.py."""
 import array
 import copy
 import math
+import struct
 import time
 import tracemalloc
 
@@ -372,3 +373,346 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
         unchanged_by_the_attack(g, base)
     finally:
         g.close()
+
+
+# --- property tests: every inbound type at each receiver ------------------------------------
+# Raw bytes as a node gets them: garbage, corrupted signed messages, and well-formed
+# messages with random fields (NaN, inf, huge, near the bounds) signed by a fleet key, so
+# the content checks run, not only the signature. Called on nodes that are not spinning.
+PROPERTY = settings(max_examples=1000, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+NUMBERS = st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 1e300, -1e300, 1e6, 3000.0, 110.0, 100.0, 150.0,
+                                                  math.nan, math.inf, -math.inf, 5e-324]),
+                    st.floats(-400.0, 700.0))
+
+
+def small_ints(top, near=()):
+    near = [min(max(v, 0), top) for v in near] or [0]
+    return st.one_of(st.sampled_from(near), st.integers(0, 12), st.integers(0, top))
+
+
+U32, U64 = 2**32 - 1, 2**64 - 1
+
+
+@pytest.fixture
+def paused(ros_context, keystore, scenario):
+    """World + UAVs 1, 2 run until UAV 1 planned step 1, then stop spinning."""
+    from uav_search_agent.signing import load_signer
+    g = Graph(ros_context, keystore, scenario, [1, 2], 600.0)
+    try:
+        spin_until(g.ex, lambda: g.agents[1].step == 1 and g.agents[1].planned and g.agents[2].planned)
+        g.signers = {i: load_signer(keystore, i) for i in range(9)}
+        yield g
+    finally:
+        g.close()
+
+
+def raw_message(data, g, msg, kind, honest):
+    """Bytes of ``msg`` (already randomised), signed mostly by ``honest`` (the key its
+    sender field names), sometimes by another, unsigned, truncated or corrupted."""
+    from rclpy.serialization import serialize_message
+    from uav_search_agent.ros_signing import signed_bytes_of
+    how = data.draw(st.sampled_from(["signed"] * 6 + ["other key", "unsigned", "truncated", "corrupted", "garbage"]))
+    if how == "garbage":
+        return data.draw(st.one_of(st.binary(max_size=200), st.binary(max_size=200).map(lambda b: b"\x00\x01\x00\x00" + b)))
+    if how == "unsigned":
+        msg.signature = []
+        return serialize_message(msg)
+    signer = g.signers[honest if how != "other key" else data.draw(st.sampled_from(sorted(set(range(9)) - {honest})))]
+    try:
+        raw = signed_bytes_of(msg, kind, msg.step, signer)
+    except RuntimeError:     # a plan with no inputs: rmw pads its CDR after the signature, so it cannot be signed
+        msg.signature = []
+        return serialize_message(msg)
+    if how == "truncated":
+        return raw[:data.draw(st.integers(0, len(raw) - 1))]
+    if how == "corrupted":
+        at = data.draw(st.integers(0, len(raw) - 4))
+        return raw[:at] + data.draw(st.sampled_from([b"\xff\xff\xff\xff", b"\x00\x00\x00\x80", b"\x00\x00\x00\x00"])) \
+            + raw[at + 4:]
+    return raw
+
+
+def random_state(data, m, keep_probability_of=3):
+    """Randomise some fields of a UavState message (often none, to pass the bounds)."""
+    if data.draw(st.integers(0, keep_probability_of)) == 0:
+        return
+    for name in data.draw(st.sets(st.sampled_from(["x", "y", "z", "flight_path_angle", "heading", "yaw_rate",
+                                                   "yaw_rate_derivative"]), min_size=1, max_size=3)):
+        v = data.draw(NUMBERS)
+        if name in ("x", "y", "z"):
+            setattr(m.position, name, v)
+        else:
+            setattr(m, name, v)
+
+
+def random_polygon_set(data, valid):
+    """A PolygonSet: ``valid`` (a genuine one) as it is or with a wrong summary, a random box, or random bytes."""
+    from uav_search_msgs.msg import PolygonSet
+    how = data.draw(st.sampled_from(["valid", "summary", "box", "bytes"]))
+    if how == "valid":
+        return copy.deepcopy(valid)
+    if how == "summary":
+        s = copy.deepcopy(valid)
+        s.area, s.vertex_count = data.draw(NUMBERS), data.draw(small_ints(U32))
+        s.bounds = [data.draw(NUMBERS) for _ in range(4)]
+        return s
+    if how == "box":                 # any numbers, NaN too: WKB by hand (shapely refuses NaN rings)
+        x, y, dx, dy = (data.draw(NUMBERS) for _ in range(4))
+        ring = [(x, y), (x + dx, y), (x + dx, y + dy), (x, y + dy), (x, y)]
+        wkb = struct.pack("<BIII", 1, 3, 1, 5) + b"".join(struct.pack("<dd", *p) for p in ring)
+        return PolygonSet(wkb=array.array("B", wkb), area=dx * dy, vertex_count=4, bounds=[x, y, x + dx, y + dy])
+    return PolygonSet(wkb=array.array("B", data.draw(st.binary(max_size=120))), bounds=[0.0] * 4)
+
+
+def random_estimate(data, template, step):
+    from uav_search_msgs.msg import TargetEstimate
+    m = copy.deepcopy(template)
+    m.sender_id = data.draw(small_ints(U32, near=[2, 2, 2, 1, 3, 9]))
+    m.step = data.draw(small_ints(U64, near=[step - 1, step, step, step + 1, step + 2]))
+    valid = template.unexplored_sets[0]
+    if data.draw(st.booleans()):
+        m.targets = [TargetEstimate(target_id=data.draw(small_ints(U32, near=[1, 5, 10, 1000, 1001])),
+                                    set=random_polygon_set(data, valid))
+                     for _ in range(data.draw(st.integers(0, 3)))]
+    how = data.draw(st.sampled_from(["keep", "keep", "one", "count"]))
+    if how == "one":
+        m.unexplored_sets[data.draw(st.integers(0, 7))] = random_polygon_set(data, valid)
+    elif how == "count":
+        n = data.draw(st.sampled_from([0, 1, 7, 9, 65]))
+        m.unexplored_sets = (list(m.unexplored_sets) * 9)[:n]
+    return m
+
+
+def random_plan(data, template, step):
+    m = copy.deepcopy(template)
+    m.uav_id = data.draw(small_ints(U32, near=[2, 2, 2, 1, 3, 9]))
+    m.step = data.draw(small_ints(U64, near=[step - 1, step, step, step + 1, step + 2]))
+    random_state(data, m.start_state)
+    if data.draw(st.booleans()):
+        m.inputs = data.draw(st.lists(st.one_of(NUMBERS, st.floats(-0.15, 0.15)), max_size=8))
+    return m
+
+
+def agent_snapshot(a):
+    e = a.agent.estimator
+    return (e.unexplored.pieces.copy(), dict(e.targets), a.step, dict(a.estimates), dict(a.plans), a.mission,
+            a.done, a.exit_code, a.agent.state, a.neighbours, a.fused, a.planned, a.late_fused)
+
+
+def assert_agent_unchanged(a, before):
+    pieces, targets, *rest = before
+    e = a.agent.estimator
+    assert np.all(shapely.equals_exact(e.unexplored.pieces, pieces, 0.0))
+    assert e.targets.keys() == targets.keys() and all(e.targets[j] is targets[j] for j in targets)
+    now = agent_snapshot(a)[2:]
+    assert all(x is y or x == y for x, y in zip(now, rest)), (now, rest)
+
+
+OUTCOMES = {}      # test name -> Counter of "accepted" and of the rejections' categories
+
+
+def outcome(name, node, rejected_now):
+    from uav_search_agent.rejections import category
+    OUTCOMES.setdefault(name, __import__("collections").Counter())[
+        category(node.rejections.last[1]) if rejected_now else "accepted"] += 1
+
+
+def exercised(name, reasons=3):
+    """Some messages were accepted, and well-signed ones rejected for ``reasons`` content reasons."""
+    seen = OUTCOMES.pop(name)
+    assert sum(seen.values()) >= 1000, seen
+    content = [c for c in seen if c != "accepted" and not any(
+        w in c for w in ("signature", "undeserializable", "unsigned", "unsignable"))]
+    assert seen["accepted"] > 0 and len(content) >= reasons, seen
+
+
+def agent_property(data, g, call, make, name):
+    """One generated message to UAV 1: nothing escapes; a rejected one changes nothing."""
+    a = g.agents[1]
+    raw = make(data, a)
+    before, n = agent_snapshot(a), total(a)
+    call(raw)
+    outcome(name, a, total(a) > n)
+    if total(a) > n:
+        assert_agent_unchanged(a, before)
+
+
+def fleet_key(sender):
+    return sender if 0 <= sender <= 8 else 2
+
+
+def test_property_observations_at_the_agent(paused):
+    from uav_search_msgs.msg import Detection
+    g = paused
+    template = copy.deepcopy(g.agents[1].last_observation)
+    w1, w2 = g.agents[1].agent.params.estimator.noise_bound
+
+    def detection(data):
+        y = [data.draw(st.one_of(st.floats(-50, 350), NUMBERS)) for _ in range(2)]
+        fair = [y[0] - w1, y[1] - w2, y[0] + w1, y[1] + w2]
+        return Detection(target_id=data.draw(small_ints(U32, near=[1, 3, 10, 1001])), measurement=y,
+                         box=fair if data.draw(st.booleans()) else [data.draw(NUMBERS) for _ in range(4)])
+
+    def make(data, a):
+        m = copy.deepcopy(template)
+        m.uav_id = data.draw(small_ints(U32, near=[1, 1, 1, 2]))
+        m.step = data.draw(small_ints(U64, near=[a.step + 1, a.step + 1, a.step, a.step + 2]))
+        random_state(data, m.state)
+        m.detections = [detection(data) for _ in range(data.draw(st.integers(0, 3)))]
+        m.neighbours = data.draw(st.sampled_from([[2], [2], [1, 2], [2, 3], [2, 2]]))
+        return raw_message(data, g, m, "observation", 0)
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        agent_property(data, g, g.agents[1].on_observation, make, "observations_at_the_agent")
+
+    run()
+    exercised("observations_at_the_agent")
+
+
+def test_property_estimates_at_the_agent(paused):
+    from uav_search_agent import ros_messages as mc
+    g = paused
+    template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
+
+    def make(data, a):
+        m = random_estimate(data, template, a.step)
+        return raw_message(data, g, m, "estimate", fleet_key(m.sender_id))
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        agent_property(data, g, g.agents[1].on_estimate, make, "estimates_at_the_agent")
+
+    run()
+    exercised("estimates_at_the_agent")
+
+
+def test_property_plans_at_the_agent(paused):
+    from uav_search_agent import ros_messages as mc
+    g = paused
+    template = mc.plan_msg(2, 1, g.agents[2].agent.state, [0.0] * 6)
+
+    def make(data, a):
+        m = random_plan(data, template, a.step)
+        return raw_message(data, g, m, "plan", fleet_key(m.uav_id))
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        agent_property(data, g, g.agents[1].on_plan, make, "plans_at_the_agent")
+
+    run()
+    exercised("plans_at_the_agent")
+
+
+def test_property_mission_states_at_the_agent(paused):
+    import json
+    g = paused
+    template = copy.deepcopy(g.agents[1].mission)
+
+    def make(data, a):
+        m = copy.deepcopy(template)
+        m.state = data.draw(st.sampled_from([1, 1, 2, 0, 255]))
+        m.status = data.draw(st.sampled_from(["", "completed", "aborted", "\u00e9" * 300]))
+        m.step, m.steps = data.draw(small_ints(U64, near=[1, 2])), data.draw(small_ints(U64, near=[1200]))
+        m.uav_ids = data.draw(st.lists(small_ints(U32, near=[1, 2]), max_size=4))
+        m.mode = data.draw(st.sampled_from(["lockstep", "realtime", "x"]))
+        m.period = data.draw(NUMBERS)
+        m.region = [data.draw(NUMBERS) for _ in range(4)]
+        if data.draw(st.booleans()):
+            m.uav_model = data.draw(st.sampled_from(["", "{", "[]", "7", json.dumps({"dynamics.speed": 1.0}),
+                                                     '{"dynamics.speed": 1%s}' % ("0" * 400), "1e999"]))
+        return raw_message(data, g, m, "mission", 0)
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        a = g.agents[1]
+        a.mission, a.done, a.exit_code = template, False, 0      # each example from a running node...
+        if data.draw(st.integers(0, 3)) == 0:                   # ...or one that has not had the mission yet
+            a.mission = None
+        agent_property(data, g, a.on_mission, make, "mission_states_at_the_agent")
+
+    run()
+    exercised("mission_states_at_the_agent", reasons=1)     # uav_model not a JSON object; the rest is the world's word
+
+
+def world_snapshot(w):
+    return (dict(w.controls), dict(w.estimates), dict(w.world.states), w.world.step_index, w.finished,
+            {k: set(v) for k, v in w.loop.arrived.items()}, set(w.loop.lost), w.loop.step)
+
+
+def world_property(data, g, make, callback, name):
+    """One generated message on UAV i's topic: nothing escapes; a rejected one
+    (counted for sender i: the metrics thread counts its own without one) changes nothing."""
+    w = g.world
+    i = data.draw(st.sampled_from(w.ids))
+    raw = make(data, i, w.world.step_index)
+    before, n = world_snapshot(w), sum(c for (_, _, s), c in w.rejections.counts.items() if s == i)
+    callback(w, i, raw)
+    rejected_now = sum(c for (_, _, s), c in w.rejections.counts.items() if s == i) > n
+    outcome(name, w, rejected_now)
+    if rejected_now:
+        now = world_snapshot(w)
+        assert now[0] == before[0] and now[1].keys() == before[1].keys()
+        assert all(now[1][j] is before[1][j] for j in now[1]) and now[2:] == before[2:]
+
+
+def test_property_controls_at_the_world(paused):
+    from uav_search_agent import ros_messages as mc
+    g = paused
+
+    def make(data, i, k):
+        m = mc.control_msg(data.draw(small_ints(U32, near=[i, i, i, 3 - i])),
+                           data.draw(small_ints(U64, near=[k, k, k - 1, k + 1])),
+                           data.draw(st.one_of(NUMBERS, st.floats(-0.15, 0.15))))
+        return raw_message(data, g, m, "control", i)
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        world_property(data, g, make, lambda w, i, raw: w.on_control(i, raw), "controls_at_the_world")
+
+    run()
+    exercised("controls_at_the_world")
+
+
+def test_property_estimates_at_the_world(paused):
+    from uav_search_agent import ros_messages as mc
+    g = paused
+    template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
+
+    def make(data, i, k):
+        m = random_estimate(data, template, k)
+        m.sender_id = data.draw(st.sampled_from([i, i, i, m.sender_id]))
+        return raw_message(data, g, m, "estimate", i)
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        world_property(data, g, make, lambda w, i, raw: w.on_estimate(i, raw), "estimates_at_the_world")
+
+    run()
+    exercised("estimates_at_the_world", reasons=2)     # its claimed sender and step: the content is the receivers' to check
+
+
+def test_property_plans_at_the_world(paused):
+    from uav_search_agent import ros_messages as mc
+    g = paused
+    template = mc.plan_msg(2, 1, g.agents[2].agent.state, [0.0] * 6)
+
+    def make(data, i, k):
+        m = random_plan(data, template, k)
+        m.uav_id = data.draw(st.sampled_from([i, i, i, m.uav_id]))
+        return raw_message(data, g, m, "plan", i)
+
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        world_property(data, g, make, lambda w, i, raw: w.on_plan(i, raw), "plans_at_the_world")
+
+    run()
+    exercised("plans_at_the_world")
