@@ -12,6 +12,7 @@ import math
 import struct
 import time
 import tracemalloc
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -191,7 +192,8 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
         spin_until(g.ex, lambda: (victim.step or 0) >= 3 and pub.get_subscription_count() >= 2)
         k = victim.step
         forged = mc.estimate_msg(2, k + 1, g.agents[2].agent.estimate())
-        forged.targets = [TargetEstimate(target_id=j, set=polygon_set_msg(box(150, 150, 151, 151))) for j in range(1, 11)]
+        one_metre = polygon_set_msg(box(150, 150, 151, 151))
+        forged.targets = [TargetEstimate(target_id=j, set=one_metre) for j in range(1, 11)]
         pub.publish(copy.deepcopy(forged))
         pub.publish(signed(rogue_keys, 2, forged, "estimate", k + 1))
         spin_until(g.ex, lambda: total(victim) == 2)
@@ -307,7 +309,8 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
         tracemalloc.stop()
         assert worst < w.period, f"a rejection took {worst:.3f} s, longer than a step"
         assert peak < 4 * MIB, f"rejecting absurd plans allocated {peak / MIB:.1f} MiB"
-        assert rejected(victim, "plan", "rejected: ", sender=2) == 3 and rejected(w, "plan", "rejected: ", sender=2) == 3
+        assert rejected(victim, "plan", "rejected: ", sender=2) == 3
+        assert rejected(w, "plan", "rejected: ", sender=2) == 3
         for start, _ in absurd:                        # and the same over DDS, from the rogue node
             to_agent.publish(signed(keystore, 2, mc.plan_msg(2, victim.step, start, [0.0] * 6), "plan", victim.step))
             step = w.world.step_index
@@ -336,6 +339,8 @@ def big_estimate(sender, step, template, targets=60, vertices=19999):
 
 def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_relayed(ros_context, keystore,
                                                                                         scenario, monkeypatch):
+    """Signed by a fleet key (a compromised UAV), sent to both agents and to the world:
+    each rejects it by its size without deserializing it; the world relays nothing of it."""
     from uav_search_agent import ros_messages as mc, ros_signing
     from uav_search_agent.ros_qos import STEP
     from uav_search_msgs.msg import SharedEstimate
@@ -345,31 +350,34 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
                         lambda raw, cls: deserialized.append(len(raw)) or real(raw, cls))
     base = undisturbed(ros_context, keystore, scenario)
     g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
-    victim, w = g.agents[2], g.world
+    w = g.world
     rogue = rogue_node(g, ros_context)
-    to_agent = publisher(rogue, SharedEstimate, "/uav2/inbox/estimate")     # UAV 2 hears it from "UAV 1"
+    to_agents = {i: publisher(rogue, SharedEstimate, f"/uav{i}/inbox/estimate") for i in (1, 2)}
     to_world = publisher(rogue, SharedEstimate, "/uav2/outbox/estimate")    # the world would relay it to UAV 1
-    relayed = []
-    rogue.create_subscription(SharedEstimate, "/uav1/inbox/estimate", lambda raw: relayed.append(len(raw)), STEP,
-                              raw=True)
+    inbox_sizes = {1: [], 2: []}
+    for i in (1, 2):
+        rogue.create_subscription(SharedEstimate, f"/uav{i}/inbox/estimate",
+                                  lambda raw, i=i: inbox_sizes[i].append(len(raw)), STEP, raw=True)
     try:
-        spin_until(g.ex, lambda: w.world.step_index >= 3 and to_agent.get_subscription_count() >= 2
-                   and to_world.get_subscription_count() >= 1)
+        spin_until(g.ex, lambda: w.world.step_index >= 3 and to_world.get_subscription_count() >= 1
+                   and all(p.get_subscription_count() >= 3 for p in to_agents.values()))
         k = w.world.step_index
         template = mc.estimate_msg(1, k, g.agents[1].agent.estimate())
-        for_agent = signed(keystore, 1, big_estimate(1, k, template), "estimate", k)
-        for_world = signed(keystore, 2, big_estimate(2, k, template), "estimate", k)
-        assert 19 * 10**6 < len(for_agent) < 20 * 10**6
-        to_agent.publish(for_agent)
-        to_world.publish(for_world)
-        spin_until(g.ex, lambda: total(victim) == 1 and total(w) == 1, timeout=60)
-        assert victim.rejections.last == (
-            "estimate", f"estimate of {len(for_agent)} bytes exceeds bounds.max_message_bytes {MIB}")
+        big = {i: signed(keystore, i, big_estimate(i, k, template), "estimate", k) for i in (1, 2)}
+        assert 19 * 10**6 < len(big[1]) < 20 * 10**6
+        to_agents[1].publish(big[2])                   # "from UAV 2" to UAV 1
+        to_agents[2].publish(big[1])                   # "from UAV 1" to UAV 2
+        to_world.publish(big[2])
+        spin_until(g.ex, lambda: all(total(a) == 1 for a in g.agents.values()) and total(w) == 1, timeout=60)
+        for i, sender in ((1, 2), (2, 1)):
+            assert g.agents[i].rejections.last == (
+                "estimate", f"estimate of {len(big[sender])} bytes exceeds bounds.max_message_bytes {MIB}")
         assert w.rejections.last == (
-            "estimate", f"on UAV 2's topic: estimate of {len(for_world)} bytes exceeds bounds.max_message_bytes {MIB}")
+            "estimate", f"on UAV 2's topic: estimate of {len(big[2])} bytes exceeds bounds.max_message_bytes {MIB}")
         completed_soundly(g)
         assert deserialized and max(deserialized) <= MIB
-        assert relayed and max(relayed) <= MIB
+        # in each inbox the one the rogue sent there itself, and no relayed copy
+        assert all(sum(n > MIB for n in sizes) == 1 for sizes in inbox_sizes.values()), inbox_sizes
         unchanged_by_the_attack(g, base)
     finally:
         g.close()
@@ -414,7 +422,8 @@ def raw_message(data, g, msg, kind, honest):
     from uav_search_agent.ros_signing import signed_bytes_of
     how = data.draw(st.sampled_from(["signed"] * 6 + ["other key", "unsigned", "truncated", "corrupted", "garbage"]))
     if how == "garbage":
-        return data.draw(st.one_of(st.binary(max_size=200), st.binary(max_size=200).map(lambda b: b"\x00\x01\x00\x00" + b)))
+        cdr_header = b"\x00\x01\x00\x00"
+        return data.draw(st.one_of(st.binary(max_size=200), st.binary(max_size=200).map(lambda b: cdr_header + b)))
     if how == "unsigned":
         msg.signature = []
         return serialize_message(msg)
@@ -433,9 +442,9 @@ def raw_message(data, g, msg, kind, honest):
     return raw
 
 
-def random_state(data, m, keep_probability_of=3):
-    """Randomise some fields of a UavState message (often none, to pass the bounds)."""
-    if data.draw(st.integers(0, keep_probability_of)) == 0:
+def random_state(data, m):
+    """Randomise 1-3 fields of a UavState message, or (1 in 4) none, so that some pass the bounds."""
+    if data.draw(st.integers(0, 3)) == 0:
         return
     for name in data.draw(st.sets(st.sampled_from(["x", "y", "z", "flight_path_angle", "heading", "yaw_rate",
                                                    "yaw_rate_derivative"]), min_size=1, max_size=3)):
@@ -514,7 +523,7 @@ OUTCOMES = {}      # test name -> Counter of "accepted" and of the rejections' c
 
 def outcome(name, node, rejected_now):
     from uav_search_agent.rejections import category
-    OUTCOMES.setdefault(name, __import__("collections").Counter())[
+    OUTCOMES.setdefault(name, Counter())[
         category(node.rejections.last[1]) if rejected_now else "accepted"] += 1
 
 
@@ -696,7 +705,7 @@ def test_property_estimates_at_the_world(paused):
         world_property(data, g, make, lambda w, i, raw: w.on_estimate(i, raw), "estimates_at_the_world")
 
     run()
-    exercised("estimates_at_the_world", reasons=2)     # its claimed sender and step: the content is the receivers' to check
+    exercised("estimates_at_the_world", reasons=2)     # its claimed sender and step: the receivers check the content
 
 
 def test_property_plans_at_the_world(paused):
