@@ -28,6 +28,7 @@ sender, logged without flooding, and changes nothing. The node exits once the
 world's mission is FINISHED.
 """
 import json
+import math
 import os
 import sys
 import time
@@ -118,6 +119,8 @@ class AgentNode(Node):
         msg = self._verified(raw, MissionState, "mission", lambda m: WORLD_ID)
         if msg is None:
             return
+        if msg.mode not in ("lockstep", "realtime") or not (math.isfinite(msg.period) and msg.period > 0):
+            return self.reject("mission", f"mission state with mode {msg.mode!r} and period {msg.period:g}")
         if self.mission is None:
             try:
                 theirs = json.loads(msg.uav_model)

@@ -9,6 +9,7 @@ logged at once; after that at most one line per kind and sender every
 ``interval`` seconds, saying how many were rejected since.
 """
 import re
+import threading
 import time
 from collections import Counter
 
@@ -27,8 +28,13 @@ class RejectionLog:
         self._last = {}                    # (kind, sender) -> time of its last line
         self._quiet = Counter()            # (kind, sender) -> rejections not logged since
         self.last = None                   # (kind, reason) of the latest rejection
+        self._lock = threading.Lock()      # the world rejects from its metrics thread too
 
     def reject(self, kind, reason, sender=None):
+        with self._lock:
+            self._reject(kind, reason, sender)
+
+    def _reject(self, kind, reason, sender):
         self.last = (kind, reason)
         cat = category(reason)
         first = not any(k == kind and c == cat for k, c, _ in self.counts)
@@ -43,14 +49,15 @@ class RejectionLog:
 
     def by_kind(self):
         out = Counter()
-        for (kind, _, _), n in self.counts.items():
+        for (kind, _, _), n in list(self.counts.items()):
             out[kind] += n
         return dict(out)
 
     def summary(self):
         """{kind: {category: count}} and, where senders are known, {"by_sender": {kind: {sender: count}}}."""
         out, by_sender = {}, {}
-        for (kind, cat, sender), n in sorted(self.counts.items(), key=lambda kv: (kv[0][0], kv[0][1], str(kv[0][2]))):
+        for (kind, cat, sender), n in sorted(list(self.counts.items()),
+                                             key=lambda kv: (kv[0][0], kv[0][1], str(kv[0][2]))):
             out.setdefault(kind, {})
             out[kind][cat] = out[kind].get(cat, 0) + n
             if sender is not None:

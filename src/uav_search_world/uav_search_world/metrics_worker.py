@@ -19,9 +19,9 @@ class MetricsWorker:
         self.scenario, self.period, self.steps = scenario, period, steps
         self.writer, self.decode, self.publish = writer, decode, publish
         self.sets_steps = tuple(sets_steps)
-        self.records, self.caches = [], {}
+        self.records, self.caches, self.errors = [], {}, []
         self._pool = ThreadPoolExecutor(max_workers=1)
-        self._held = None
+        self._held, self._futures = None, []
 
     def hold(self, k, messages, states):
         """Step k's relayed estimates {uav: message} and true states, released later."""
@@ -30,13 +30,15 @@ class MetricsWorker:
 
     def release(self):
         if self._held is not None:
-            self._pool.submit(self._measure, *self._held)
+            self._futures.append(self._pool.submit(self._measure, *self._held))
             self._held = None
 
     def close(self):
-        """Measure what is held, wait for every record; return them."""
+        """Measure what is held, wait for every record; return them. A step whose
+        measurement raised is in ``errors`` (the mission is then not a success)."""
         self.release()
         self._pool.shutdown(wait=True)
+        self.errors = [f"{type(f.exception()).__name__}: {f.exception()}" for f in self._futures if f.exception()]
         return self.records
 
     def _measure(self, k, messages, states):

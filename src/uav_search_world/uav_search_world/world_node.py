@@ -320,6 +320,9 @@ class WorldNode(Node):
                         "relay_faults": dict(self.faults.counts), "mission_id": self.mission_id,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
+        if self.metrics.errors:
+            summary["metrics_errors"] = self.metrics.errors
+            status = "aborted" if status == "completed" else status
         self.summary = self.writer.finish(outcome(summary, status))
         self.publish_mission(MissionState.FINISHED, status)
         self.exit_code = 1 if self.summary["failed"] else 0
