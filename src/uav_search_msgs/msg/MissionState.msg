@@ -5,7 +5,7 @@ uint8 RUNNING = 1
 uint8 FINISHED = 2
 std_msgs/Header header
 uint8 state
-string status                 # while FINISHED: completed, interrupted or aborted
+string status                 # running; once FINISHED: completed, interrupted or aborted
 string mission_id             # the keystore's mission id: every signature of this mission covers it
 string mode                   # lockstep or realtime
 float64 period                # T, s

@@ -1,16 +1,18 @@
 """ros2 launch uav_search_tools mission.launch.py [uavs:=4] [seed:=1] [duration:=600.0] [planner:=mpc]
                                                  [mode:=lockstep] [output_dir:=<dir>] [record:=<bag dir>]
-                                                 [rviz:=true] [params_file:=<yaml>]
+                                                 [rviz:=true] [params_file:=<yaml>] [keystore:=<dir>]
 
 The same graph as the ``start`` executable, for machines with a full ROS 2
 Jazzy install (launch and launch_ros): the world node and one agent per UAV
 (processes named world, uav1 .. uavN), all loading the one parameter file
-config/mission.yaml; ``record`` adds the recorder (the world and agents then
+config/mission.yaml and the mission's keystore (``keystore:=<dir>``; by default
+a new one in <output_dir>/keys, or in a temporary folder); ``record`` adds the recorder (the world and agents then
 wait for it), ``rviz`` opens RViz with rviz/mission.rviz. The launch ends when
 the world's mission does (or the recording is complete). Set ROS_DOMAIN_ID
 yourself to keep parallel runs apart.
 """
 import os
+import tempfile
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
@@ -20,6 +22,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from uav_search_agent.dynamics import DynamicsParams
+from uav_search_agent.signing import create_keystore
 
 SHARE = get_package_share_directory("uav_search_tools")
 
@@ -34,7 +37,11 @@ def _nodes(context):
     bag = _arg(context, "record")
     duration = float(_arg(context, "duration"))
     params = _arg(context, "params_file")
-    extra = {"extra_subscribers": 1 if bag else 0}
+    keys = _arg(context, "keystore")
+    if not keys:            # a new mission id and new keys, as the start launcher makes
+        keys = os.path.join(_arg(context, "output_dir") or tempfile.mkdtemp(prefix="uav-search-"), "keys")
+        create_keystore(keys, fleet, force=True)
+    extra = {"extra_subscribers": 1 if bag else 0, "keystore": keys}
     world = Node(package="uav_search_world", executable="world", name="world", exec_name="world", output="screen",
                  parameters=[params, {"seed": int(_arg(context, "seed")), "duration": duration,
                                       "mode": _arg(context, "mode"), "scenario.uav_count": uavs, **extra,
@@ -68,6 +75,7 @@ def generate_launch_description():
         DeclareLaunchArgument("output_dir", default_value="", description="where the world writes its results"),
         DeclareLaunchArgument("record", default_value="", description="rosbag2 directory to record to"),
         DeclareLaunchArgument("rviz", default_value="false", description="open RViz"),
+        DeclareLaunchArgument("keystore", default_value="", description="the mission's keystore (default: a new one)"),
         DeclareLaunchArgument("params_file", default_value=os.path.join(SHARE, "config", "mission.yaml"),
                               description="the parameter file of every node"),
         OpaqueFunction(function=_nodes),

@@ -74,7 +74,7 @@ class WorldNode(Node):
         self.exit_code = 0
         self.t_first_step = None
         self._make_topics()
-        self.publish_mission(MissionState.RUNNING, "")
+        self.publish_mission(MissionState.RUNNING, "running")
         self.timer = self.create_timer(self.period if self.p.mode == "realtime" else 0.02, self.tick)
         self.get_logger().info(f"world: seed {self.scenario.seed}, UAVs {self.ids}, {len(self.scenario.targets)} "
                                f"targets, {self.steps} steps, {self.p.mode}")
