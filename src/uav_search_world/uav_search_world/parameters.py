@@ -74,3 +74,22 @@ DOCS = {
     "world.comm_blocked_by_obstacles": Doc("a box between two UAVs cuts their link", ""),
     **MODEL_DOCS,
 }
+
+
+def mission_world(p, scenario_params, world_params, model, bounds):
+    """The scenario (from p.scenario_file or generated from p.seed) and its World,
+    refusing what would break the guarantee or reject honest messages: a
+    scenario region other than the UAV model's X_T, bounds below the scenario's
+    altitude or targets."""
+    from .scenario import Scenario, generate
+    from .world import World
+    scenario = Scenario.load(p.scenario_file) if p.scenario_file else generate(p.seed, scenario_params, model.seeker)
+    if tuple(scenario.params.region) != tuple(model.estimator.region):
+        raise ValueError(f"estimator.region {list(model.estimator.region)} differs from the scenario's region "
+                         f"{list(scenario.params.region)}: the UAVs would search another region")
+    if abs(bounds.altitude - scenario.params.altitude) > 1e-9:
+        raise ValueError(f"bounds.altitude {bounds.altitude:g} is not the scenario's altitude "
+                         f"{scenario.params.altitude:g}")
+    if len(scenario.targets) > bounds.max_targets or any(t.target_id > bounds.max_target_id for t in scenario.targets):
+        raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
+    return scenario, World(scenario, world_params, model.seeker, model.dynamics, model.estimator.noise_bound)

@@ -34,17 +34,18 @@ from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
 
-from .link_faults import FaultyLinks, LinkFaultParams
+from .link_faults import LinkFaultParams
 from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
-from .parameters import DOCS, WorldNodeParams
+from .parameters import DOCS, WorldNodeParams, mission_world
+from .relay import Relay, receivers
 from .results import ResultsWriter, outcome
 from .ros_markers import world_markers
 from .ros_messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
-from .scenario import Scenario, ScenarioParams, generate
+from .scenario import ScenarioParams
 from .step_loop import StepLoop
 from .truth import summarize
-from .world import World, WorldParams, footprint_polygon
+from .world import WorldParams, footprint_polygon
 
 
 class WorldNode(Node):
@@ -54,7 +55,7 @@ class WorldNode(Node):
         self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
         self.mission_id = read_mission_id(self.p.keystore)
         self.bounds = build(MessageBounds(), declare_all(self, MessageBounds(), DOCS, "bounds."))
-        self.faults = FaultyLinks(build(LinkFaultParams(), declare_all(self, LinkFaultParams(), DOCS, "link.")))
+        self.relay = Relay(build(LinkFaultParams(), declare_all(self, LinkFaultParams(), DOCS, "link.")))
         self._load_model()
         self.period = self.model.dynamics.period
         self.steps = int(round(self.p.duration / self.period))
@@ -80,26 +81,14 @@ class WorldNode(Node):
                                f"targets, {self.steps} steps, {self.p.mode}")
 
     def _load_model(self):
-        """Scenario, world and the UAV model; the scenario's region must be the model's X_T."""
+        """The UAV model (shared with the agents), the scenario and its World."""
         scen = build(ScenarioParams(), declare_all(self, ScenarioParams(), DOCS, "scenario."))
         wparams = build(WorldParams(), declare_all(self, WorldParams(), DOCS, "world."))
         parts = {g: build(d, declare_all(self, d, DOCS, g + ".")) for g, d in
                  (("seeker", SeekerParams()), ("dynamics", DynamicsParams()), ("estimator", EstimatorParams()))}
         self.model = AgentParams(**parts).validate()
-        self.scenario = (Scenario.load(self.p.scenario_file) if self.p.scenario_file
-                         else generate(self.p.seed, scen, self.model.seeker))
-        if tuple(self.scenario.params.region) != tuple(self.model.estimator.region):
-            raise ValueError(f"estimator.region {list(self.model.estimator.region)} differs from the scenario's "
-                             f"region {list(self.scenario.params.region)}: the UAVs would search another region")
-        self.world = World(self.scenario, wparams, self.model.seeker, self.model.dynamics,
-                           self.model.estimator.noise_bound)
+        self.scenario, self.world = mission_world(self.p, scen, wparams, self.model, self.bounds)
         self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
-        if abs(self.bounds.altitude - self.scenario.params.altitude) > 1e-9:
-            raise ValueError(f"bounds.altitude {self.bounds.altitude:g} is not the scenario's altitude "
-                             f"{self.scenario.params.altitude:g}")
-        if len(self.scenario.targets) > self.bounds.max_targets or any(
-                t.target_id > self.bounds.max_target_id for t in self.scenario.targets):
-            raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
 
     def _make_topics(self):
         self.pub_obs, self.pub_inbox_e, self.pub_inbox_p = {}, {}, {}
@@ -184,7 +173,7 @@ class WorldNode(Node):
             footprints[i] = footprint_polygon(obs)
             self.pub_obs[i].publish(signed_bytes_of(observation_msg(obs, nb[i], footprints[i], w.noise_bound, stamp),
                                                     "observation", k, self.signer))
-        self.deliver(k)                  # what the faulty links delayed to this step
+        self.publish_relayed(self.relay.due(k))       # what the faulty links delayed to this step
         if self.pub_markers.get_subscription_count() > 0:          # RViz, only while someone looks
             self.pub_markers.publish(world_markers(
                 self.scenario.obstacles, [(t.target_id, t.x, t.y) for t in self.scenario.targets],
@@ -246,20 +235,14 @@ class WorldNode(Node):
         if self.p.mode == "lockstep":
             self.tick()
 
-    def _receivers(self, i):
-        """UAV i's neighbours in range at the current step (eq. 6)."""
-        return [b if a == i else a for a, b, _ in self.links if i in (a, b)]
-
-    def relay(self, kind, i, raw, info):
+    def forward(self, kind, i, raw, info):
         """Hand UAV i's message to its neighbours in range, through the (faulty) links."""
-        receivers = self._receivers(i)
-        self.faults.submit(self.world.step_index, i, receivers, (kind, raw), kind)
-        self.deliver(self.world.step_index)
-        if receivers and info:
+        self.publish_relayed(self.relay.send(self.world.step_index, kind, i, raw, self.links))
+        if info and receivers(self.links, i):
             self.stats.relayed(kind, info["source_timestamp"], info["received_timestamp"], time.time_ns())
 
-    def deliver(self, k):
-        for r, _, (kind, raw) in self.faults.due(k):
+    def publish_relayed(self, copies):
+        for r, (kind, raw) in copies:
             (self.pub_inbox_e if kind == "estimate" else self.pub_inbox_p)[r].publish(raw)
 
     def on_estimate(self, i, raw, info=None):
@@ -270,7 +253,7 @@ class WorldNode(Node):
         m = self._verified(raw, SharedEstimate, "estimate", i)
         if m is None or not self._accepted("estimate", i, m, m.sender_id, old_ok=True):
             return
-        self.relay("estimate", i, raw, info)
+        self.forward("estimate", i, raw, info)
         if m.step < self.world.step_index:
             return
         self.stats.mark(f"estimate_{i}")
@@ -290,7 +273,7 @@ class WorldNode(Node):
         except MessageError as exc:
             return self.reject("plan", f"UAV {i}: {exc}", i)
         self.stats.mark(f"plan_{i}")
-        self.relay("plan", i, raw, info)
+        self.forward("plan", i, raw, info)
         self.loop.arrive("plan", i)
         self.tick_lockstep()
 
@@ -317,7 +300,7 @@ class WorldNode(Node):
         summary.update({"mode": self.p.mode, "missed_controls": self.loop.missed_controls,
                         "missed_controls_by_uav": {str(i): n for i, n in sorted(self.loop.missed_by_uav.items())},
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
-                        "relay_faults": dict(self.faults.counts), "mission_id": self.mission_id,
+                        "relay_faults": self.relay.counts, "mission_id": self.mission_id,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
         if self.metrics.errors:
