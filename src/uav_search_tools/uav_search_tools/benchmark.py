@@ -45,7 +45,7 @@ def bench_launcher(seed, duration, mode, out):
     import subprocess
     t0 = time.perf_counter()
     r = subprocess.run([executable("uav_search_tools", "start"), "--seed", str(seed), "--duration", str(duration),
-                        "--mode", mode, "--out", out], capture_output=True, text=True)
+                        "--mode", mode, "--out", out, "--no-figures"], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         raise RuntimeError(f"start failed ({r.returncode}): {r.stderr[-2000:]}")
