@@ -1,6 +1,6 @@
 # The input sequence u_{i,k:k+h-1} a UAV chose at step k (paper Sec. V), with
 # the state it starts from, broadcast so that neighbours predict its footprints
-# (eq. 24). inputs has h entries, rad/s^2; receivers reject more than 64.
+# (eq. 24). inputs has h entries, rad/s^2; receivers reject more than bounds.max_inputs.
 std_msgs/Header header
 uint32 uav_id
 uint64 step

@@ -5,6 +5,6 @@
 std_msgs/Header header
 uint32 sender_id
 uint64 step
-TargetEstimate[] targets          # L_i with each X_{i,j}; receivers reject more than 256
-PolygonSet[] unexplored_sets      # Xbar_{i,l}, l = 1..L, in cone order; receivers reject more than 64
+TargetEstimate[] targets          # L_i with each X_{i,j}; receivers reject more than bounds.max_targets
+PolygonSet[] unexplored_sets      # Xbar_{i,l}, l = 1..L, in cone order; exactly L
 uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field
