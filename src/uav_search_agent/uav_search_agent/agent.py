@@ -6,13 +6,14 @@ observe -> share estimate -> fuse neighbours' estimates -> plan.
 from dataclasses import dataclass, field
 
 from .cones import paper_cones
+from .cover import CoverParams, CoverPlanner
 from .dynamics import DynamicsParams
 from .estimator import EstimatorParams, SetMembershipEstimator
 from .lawnmower import LawnmowerParams, LawnmowerPlanner
 from .mpc import MpcParams, SmMpcPlanner
 from .seeker import ConeGeometry, SeekerParams
 
-PLANNERS = ("mpc", "lawnmower")
+PLANNERS = ("mpc", "lawnmower", "cover")
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,7 @@ class AgentParams:
     estimator: EstimatorParams = field(default_factory=EstimatorParams)
     mpc: MpcParams = field(default_factory=MpcParams)
     lawnmower: LawnmowerParams = field(default_factory=LawnmowerParams)
+    cover: CoverParams = field(default_factory=CoverParams)
     planner: str = "mpc"
 
     def validate(self):
@@ -30,6 +32,7 @@ class AgentParams:
         self.estimator.validate()
         self.mpc.validate()
         self.lawnmower.validate()
+        self.cover.validate()
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         return self
@@ -37,18 +40,21 @@ class AgentParams:
 
 class Agent:
     def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None):
-        """fleet: all UAV ids (the lawnmower splits the region among them)."""
+        """fleet: all UAV ids (the lawnmower and the cover planner split the work among them)."""
         self.uav_id = uav_id
         self.params = params.validate()
         self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
         self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
+        ids = sorted(fleet) or [uav_id]
         if params.planner == "mpc":
             self.planner = SmMpcPlanner(self.geometry.cones, params.seeker, params.dynamics,
                                         self.estimator.unexplored, params.mpc)
-        else:
-            ids = sorted(fleet) or [uav_id]
+        elif params.planner == "cover":
+            self.planner = CoverPlanner(self.geometry.cones, params.seeker, params.dynamics,
+                                        self.estimator.unexplored, self.geometry, params.cover)
+        elif params.planner == "lawnmower":
             self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
-                                            params.dynamics, params.lawnmower)
+                                            params.dynamics, self.geometry, params.seeker, params.lawnmower)
         self.state = None
 
     @property

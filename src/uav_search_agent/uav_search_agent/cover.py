@@ -1,0 +1,335 @@
+"""Certifying planner ("cover"): straight passes chosen over the per-cone unexplored sets.
+
+Beyond the paper (Sec. V plans h = 2 steps ahead): each UAV repeatedly picks
+one straight pass at a cardinal heading, flown after a Dubins approach, that
+clears the most unexplored (cone, ground) pairs of its own Xbar_{i,l} per
+second of flight, and tracks it by pure pursuit. Along a straight pass the
+seeker sees, through cone l, the ground at lateral offset e in a fixed range
+of distances ahead [a_min, a_max](l, e) (the footprint templates of mpc.py), so
+the value of every pass of one heading is a few shifted row sums of a raster
+of Xbar_l. Passes may start and end outside the region: that is where the
+low cones see its borders from.
+
+Information used: the UAV's own sets (its observations fused with its
+neighbours' estimates, eqs. 17-20) and the lower-id neighbours' plans
+(start_state, inputs), eq. (24): a neighbour flying straight at a cardinal
+heading is taken to be on a pass, and the ground it will see ahead is not
+counted again; a pass whose approach a lower-id neighbour is nearer to is
+worth ``yield_factor`` of its value. No ground truth, no central planner;
+deterministic (ties: first heading E, N, W, S, then the lowest row).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+import shapely
+
+from . import lawnmower
+from .dubins import PathFollower, line_points, path_points, shortest
+from .dynamics import rollout
+from .mpc import FootprintTemplates, UnexploredRaster
+from .seeker import reach
+
+HEADINGS = (0.0, math.pi / 2, math.pi, -math.pi / 2)      # E, N, W, S
+NAMES = ("E", "N", "W", "S")
+
+
+@dataclass(frozen=True)
+class CoverParams:
+    cell: float = 5.0                 # m, raster of the Xbar_l used to score passes
+    turn_radius: float = 70.0         # m, Dubins radius of the approach (>= V / yaw_rate_bound)
+    lead_in: float = 50.0             # m of straight flight before a pass
+    lookahead: float = 40.0           # m, pure pursuit
+    rate_gain: float = 2.0            # 1/s
+    recheck_steps: int = 10           # re-decide every so many steps
+    plan_steps: int = 64              # inputs in the shared plan (<= 64, msg_conversions.MAX_INPUTS)
+    margin: float = 2.0               # m, the lanes' tracking margin (as lawnmower.margin)
+    straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
+
+    def validate(self):
+        if not (isinstance(self.cell, (int, float)) and math.isfinite(self.cell) and 1.0 <= self.cell <= 25.0):
+            raise ValueError(f"cover.cell must be in [1, 25] m, got {self.cell!r}")
+        for name in ("turn_radius", "lookahead", "rate_gain", "straight_tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"cover.{name} must be a finite number > 0, got {v!r}")
+        if not (isinstance(self.lead_in, (int, float)) and math.isfinite(self.lead_in) and self.lead_in >= 0):
+            raise ValueError(f"cover.lead_in must be a finite number >= 0, got {self.lead_in!r}")
+        if not (isinstance(self.plan_steps, int) and 2 <= self.plan_steps <= 64):
+            raise ValueError(f"cover.plan_steps must be an integer in [2, 64], got {self.plan_steps!r}")
+        if not (isinstance(self.recheck_steps, int) and self.recheck_steps >= 1):
+            raise ValueError(f"cover.recheck_steps must be an integer >= 1, got {self.recheck_steps!r}")
+        if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin) and self.margin >= 0):
+            raise ValueError(f"cover.margin must be a finite number >= 0, got {self.margin!r}")
+        return self
+
+
+class CoverRaster(UnexploredRaster):
+    """The raster of mpc.py (cell centres inside Xbar_l), plus, for every part of a
+    changed piece, the cell of a point on that part: a sliver narrower than a cell
+    still marks a cell, so the planner goes on until the exact set is empty."""
+
+    def sync(self, tiled):
+        ids = tiled.piece_ids()
+        rows, cols = np.nonzero(ids != self._ids)
+        super().sync(tiled)
+        if not len(rows):
+            return
+        parts, owner = shapely.get_parts(tiled.pieces[rows, cols], return_index=True)
+        if not len(parts):
+            return
+        keep = shapely.area(parts) > 0.0
+        pts = shapely.get_coordinates(shapely.point_on_surface(parts[keep]))
+        i = np.floor((pts[:, 0] - self.x0) / self.cell).astype(int).clip(0, self.nx - 1)
+        j = np.floor((pts[:, 1] - self.y0) / self.cell).astype(int).clip(0, self.ny - 1)
+        self.masks[rows[owner[keep]], j * self.nx + i] = True
+
+
+def view(masks, k):
+    """Raster (L, NY, NX) seen along heading k: rows = lateral (left positive), cols = along."""
+    if k == 0:
+        return masks
+    if k == 1:
+        return masks.transpose(0, 2, 1)[:, ::-1, :]
+    if k == 2:
+        return masks[:, ::-1, ::-1]
+    return masks.transpose(0, 2, 1)[:, :, ::-1]
+
+
+def view_to_grid(k, r, c, nx, ny):
+    """Grid cell (i, j) of view cell (row r, col c) for heading k (any integers)."""
+    return [(c, r), (nx - 1 - r, c), (nx - 1 - c, ny - 1 - r), (r, ny - 1 - c)][k]
+
+
+def grid_to_view(k, i, j, nx, ny):
+    return [(j, i), (nx - 1 - i, j), (ny - 1 - j, nx - 1 - i), (i, ny - 1 - j)][k]
+
+
+def band(templates, k, altitude, min_cells):
+    """[(cone, lateral e, a_min, a_max)] in cells for heading k: the (cone, lateral
+    offset) pairs whose along-track extent is at least ``min_cells``."""
+    di, dj, cone = templates.get(HEADINGS[k], altitude)
+    along, lat = [(di, dj), (dj, -di), (-di, -dj), (-dj, di)][k]
+    out = []
+    for l in np.unique(cone):
+        for e in np.unique(lat[cone == l]):
+            a = along[(cone == l) & (lat == e)]
+            if a.max() - a.min() >= min_cells:
+                out.append((int(l), int(e), int(a.min()), int(a.max())))
+    return out
+
+
+class CoverPlanner:
+    """Per UAV: the current pass (Dubins approach + straight pass), re-decided
+    every ``recheck_steps`` steps while approaching, and when flown or empty."""
+
+    def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams()):
+        self.params = params.validate()
+        self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
+        self.region = unexplored.tiling.region
+        self.raster = CoverRaster(unexplored, params.cell, margin=reach(seeker, 100.0) + 10.0)
+        self.templates = FootprintTemplates(seeker, cones, params.cell, 360)
+        self._bands, self._lanes = {}, {}
+        self.follower, self.goal, self.goal_value, self.steps = None, None, 0, 0
+        self.queue, self._queue_end = [], None
+
+    def bands(self, altitude):
+        key = round(float(altitude), 6)
+        if key not in self._bands:
+            min_cells = self.dynamics.speed * self.dynamics.period / self.params.cell
+            self._bands[key] = [band(self.templates, k, altitude, min_cells) for k in range(4)]
+        return self._bands[key]
+
+    def lanes(self, altitude):
+        """Per heading: [(view row, lateral coordinate)] of the lawnmower's lanes (lawnmower.py)."""
+        key = round(float(altitude), 6)
+        if key not in self._lanes:
+            found, _ = lawnmower.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
+                                       self.params.margin)
+            r = self.raster
+            out = [[] for _ in HEADINGS]
+            for name, c in found:
+                k = NAMES.index(name)
+                i = j = int(math.floor((c - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
+                out[k].append((grid_to_view(k, i, j, r.nx, r.ny)[0], c))
+            self._lanes[key] = out
+        return self._lanes[key]
+
+    def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
+        """The inputs of the next ``plan_steps`` steps along the current pass (the
+        first is applied; neighbours roll the rest out to see where this UAV goes)."""
+        self.steps += 1
+        done = self.follower is None or self.follower.remaining <= self.params.lookahead
+        if done or self.steps % self.params.recheck_steps == 0:
+            self.raster.sync(unexplored)
+            self._decide(state, neighbour_plans, done)
+        if self.follower is None:
+            return tuple(0.0 for _ in range(horizon))
+        return self._queued(state)
+
+    def _queued(self, state):
+        """Predicted inputs from ``state`` on: kept from step to step (the world
+        applies the first input with the same dynamics, so the prediction holds)."""
+        q = self.queue
+        if len(q) > 1 and q[0][1] != state and q[1][1] == state:
+            q.pop(0)
+        if not q or q[0][1] != state:
+            q.clear()
+            q.append((None, state, self.follower.index))
+            q.pop()
+            s, idx = state, self.follower.index
+        else:
+            s, idx = self._queue_end
+        while len(q) < self.params.plan_steps:
+            u, nxt, idx = self.follower.advance(s, idx)
+            q.append((u, s, idx))
+            s = nxt
+        self._queue_end = (s, idx)
+        self.follower.index = q[0][2]
+        return tuple(u for u, _, _ in q)
+
+    # --- deciding ------------------------------------------------------------------
+    def _decide(self, state, neighbour_plans, done):
+        """Keep the current pass while it keeps at least half of the value it was
+        chosen for. What the lower-id neighbours will see along their plans (rolled
+        out as eq. 24 does, then straight on if they end on a pass) is not counted."""
+        masks = self._grid().copy()
+        for start, inputs in neighbour_plans:
+            self._claim_plan(masks, start, inputs)
+        if not done and self.goal is not None:
+            k, row, _ = self.goal
+            if self._passes(masks, k, state.z)[0][row] * 2 >= self.goal_value > 0:
+                return
+        best = self._best((state.x, state.y, state.heading), masks, state.z)
+        if best is None:
+            self.follower, self.goal = None, None
+            return
+        self._follow((state.x, state.y, state.heading), best)
+
+    def _follow(self, pose, choice):
+        p = self.params
+        _, k, row, lat, approach, end = choice[:6]
+        h = HEADINGS[k]
+        _, pts = path_points(pose, approach, p.turn_radius)
+        stop = (end[0] + p.lookahead * math.cos(h), end[1] + p.lookahead * math.sin(h))
+        self.follower = PathFollower(np.vstack([pts, line_points(approach[:2], stop)[1:]]), self.dynamics,
+                                     p.lookahead, p.rate_gain)
+        self.goal, self.goal_value = (k, row, lat), choice[7]
+        self.queue = []
+
+    # --- scoring -------------------------------------------------------------------
+    def _grid(self):
+        r = self.raster
+        return r.masks.reshape(len(r.masks), r.ny, r.nx)
+
+    def _cell_of(self, x, y):
+        r = self.raster
+        return int(math.floor((x - r.x0) / r.cell)), int(math.floor((y - r.y0) / r.cell))
+
+    def _heading_index(self, s):
+        tol = self.params.straight_tolerance
+        if abs(s.yaw_rate) > tol:
+            return None
+        for k, h in enumerate(HEADINGS):
+            if abs(math.remainder(s.heading - h, 2 * math.pi)) <= tol:
+                return k
+        return None
+
+    def _claim_ahead(self, masks, start, k):
+        """Remove what a UAV flying straight at heading k from ``start`` sees ahead."""
+        r = self.raster
+        vr, vc = grid_to_view(k, *self._cell_of(start.x, start.y), r.nx, r.ny)
+        v = view(masks, k)
+        for l, e, amin, _ in self.bands(start.z)[k]:
+            if 0 <= vr + e < v.shape[1]:
+                v[l, vr + e, max(0, vc + amin):] = False
+
+    def _claim_plan(self, masks, start, inputs):
+        """Remove what a neighbour's footprint sees along its rolled-out plan, and
+        ahead of its last state if that is straight at a cardinal heading."""
+        r = self.raster
+        flat = masks.reshape(-1)
+        ncell = r.nx * r.ny
+        states = rollout(start, inputs, self.dynamics)
+        for s in states:
+            i, j = self._cell_of(s.x, s.y)
+            di, dj, cone = self.templates.get(s.heading, s.z)
+            ii, jj = i + di, j + dj
+            ok = (ii >= 0) & (ii < r.nx) & (jj >= 0) & (jj < r.ny)
+            flat[cone[ok] * ncell + jj[ok] * r.nx + ii[ok]] = False
+        last = states[-1] if states else start
+        k = self._heading_index(last)
+        if k is not None:
+            self._claim_ahead(masks, last, k)
+
+    def _row_stats(self, v):
+        count = v.sum(axis=2)
+        first = np.where(count > 0, np.argmax(v, axis=2), 10 ** 6)
+        last = np.where(count > 0, v.shape[2] - 1 - np.argmax(v[:, :, ::-1], axis=2), -10 ** 6)
+        return count, first, last
+
+    def _passes(self, masks, k, altitude):
+        """Per UAV row c of view k: (value, u0, u1). A cell at col a is seen through
+        (l, e) from UAV cols [a - a_max, a - a_min]; the UAV, sampling every V T
+        (s cols), sees it if it flies straight over s cols of that window, so the
+        pass u0 = min (a - a_min) - s .. u1 = max(max (a - a_max) + s, u0 + s) sees
+        every unexplored cell its band meets (up to the raster's rounding)."""
+        v = view(masks, k)
+        count, first, last = self._row_stats(v)
+        rows = v.shape[1]
+        s = int(math.ceil(self.dynamics.speed * self.dynamics.period / self.params.cell))
+        value = np.zeros(rows, dtype=np.int64)
+        u0 = np.full(rows, 10 ** 6)
+        u1 = np.full(rows, -10 ** 6)
+        for l, e, amin, amax in self.bands(altitude)[k]:
+            lo, hi = max(0, -e), min(rows, rows - e)        # rows c with c + e inside
+            if lo >= hi:
+                continue
+            c, src = slice(lo, hi), slice(lo + e, hi + e)
+            value[c] += count[l, src]
+            u0[c] = np.minimum(u0[c], first[l, src] - amin - s)
+            u1[c] = np.maximum(u1[c], last[l, src] - amax + s)
+        return value, u0, np.maximum(u1, u0 + s)
+
+    def _along(self, k, col):
+        """World along-track coordinate (x for E/W, y for N/S) of view column ``col``."""
+        r = self.raster
+        i, j = view_to_grid(k, 0, col, r.nx, r.ny)
+        return r.x0 + (i + 0.5) * r.cell if k in (0, 2) else r.y0 + (j + 0.5) * r.cell
+
+    def _pass_pose(self, k, lat, col):
+        a = self._along(k, col)
+        return (a, lat) if k in (0, 2) else (lat, a)
+
+    def _candidates(self, k, altitude):
+        """[(row, lateral coordinate)]: the lanes, or every row (the mop-up) when none has value."""
+        r = self.raster
+        rows = []
+        for row in range(view(self._grid(), k).shape[1]):
+            i, j = view_to_grid(k, row, 0, r.nx, r.ny)
+            rows.append((row, r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell))
+        return rows
+
+    def _rate(self, pose, k, row, lat, value, u0, u1):
+        """(score, k, row, lat, approach pose, pass end, (u0, u1), value): score = value per second."""
+        p, h = self.params, HEADINGS[k]
+        a, b = self._pass_pose(k, lat, u0 - 1), self._pass_pose(k, lat, u1 + 1)
+        approach = (a[0] - p.lead_in * math.cos(h), a[1] - p.lead_in * math.sin(h), h)
+        t = (shortest(pose, approach, p.turn_radius)[0] + p.lead_in + math.dist(a, b)) / self.dynamics.speed
+        return (value / t, k, row, lat, approach, b, (u0, u1), value)
+
+    def _best(self, pose, masks, altitude):
+        """The best pass over the lanes of every heading; over every row if no lane has value."""
+        for sets in (self.lanes(altitude), None):
+            best = None
+            for k in range(len(HEADINGS)):
+                value, u0, u1 = self._passes(masks, k, altitude)
+                rows = sets[k] if sets is not None else self._candidates(k, altitude)
+                for row, lat in rows:
+                    if value[row] > 0:
+                        c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]))
+                        if best is None or c[0] > best[0]:
+                            best = c
+            if best is not None:
+                return best
+        return None
