@@ -51,7 +51,8 @@ class Agent:
                                         self.estimator.unexplored, params.mpc)
         elif params.planner == "cover":
             self.planner = CoverPlanner(self.geometry.cones, params.seeker, params.dynamics,
-                                        self.estimator.unexplored, self.geometry, params.cover)
+                                        self.estimator.unexplored, self.geometry, params.cover,
+                                        ids.index(uav_id), len(ids))
         elif params.planner == "lawnmower":
             self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
                                             params.dynamics, self.geometry, params.seeker, params.lawnmower)

@@ -37,11 +37,14 @@ NAMES = ("E", "N", "W", "S")
 @dataclass(frozen=True)
 class CoverParams:
     cell: float = 5.0                 # m, raster of the Xbar_l used to score passes
-    turn_radius: float = 70.0         # m, Dubins radius of the approach (>= V / yaw_rate_bound)
-    lead_in: float = 50.0             # m of straight flight before a pass
+    turn_radius: float = 60.0         # m, Dubins radius of the approach (>= V / yaw_rate_bound)
+    lead_in: float = 30.0             # m of straight flight before a pass
     lookahead: float = 40.0           # m, pure pursuit
     rate_gain: float = 2.0            # 1/s
     recheck_steps: int = 10           # re-decide every so many steps
+    claim_plans: bool = False         # discount what lower-id neighbours' plans will see (see docs)
+    end_margin: float = 10.0          # m added at both ends of a pass (raster rounding)
+    lookahead_candidates: int = 12    # passes ranked with their best successor
     plan_steps: int = 64              # inputs in the shared plan (<= 64, msg_conversions.MAX_INPUTS)
     margin: float = 2.0               # m, the lanes' tracking margin (as lawnmower.margin)
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
@@ -57,6 +60,11 @@ class CoverParams:
             raise ValueError(f"cover.lead_in must be a finite number >= 0, got {self.lead_in!r}")
         if not (isinstance(self.plan_steps, int) and 2 <= self.plan_steps <= 64):
             raise ValueError(f"cover.plan_steps must be an integer in [2, 64], got {self.plan_steps!r}")
+        if not (isinstance(self.end_margin, (int, float)) and math.isfinite(self.end_margin)
+                and self.end_margin >= 0):
+            raise ValueError(f"cover.end_margin must be a finite number >= 0, got {self.end_margin!r}")
+        if not (isinstance(self.lookahead_candidates, int) and self.lookahead_candidates >= 1):
+            raise ValueError(f"cover.lookahead_candidates must be an integer >= 1, got {self.lookahead_candidates!r}")
         if not (isinstance(self.recheck_steps, int) and self.recheck_steps >= 1):
             raise ValueError(f"cover.recheck_steps must be an integer >= 1, got {self.recheck_steps!r}")
         if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin) and self.margin >= 0):
@@ -123,15 +131,15 @@ class CoverPlanner:
     """Per UAV: the current pass (Dubins approach + straight pass), re-decided
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
-    def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams()):
+    def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(), index=0, count=1):
         self.params = params.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
-        self.region = unexplored.tiling.region
+        self.region, self.index, self.count = unexplored.tiling.region, index, count
         self.raster = CoverRaster(unexplored, params.cell, margin=reach(seeker, 100.0) + 10.0)
         self.templates = FootprintTemplates(seeker, cones, params.cell, 360)
         self._bands, self._lanes = {}, {}
-        self.follower, self.goal, self.goal_value, self.steps = None, None, 0, 0
-        self.queue, self._queue_end = [], None
+        self.follower, self.goal, self.goal_value, self.pass_index, self.steps = None, None, 0, 0, 0
+        self.queue, self._queue_end, self.flown = [], None, set()
 
     def bands(self, altitude):
         key = round(float(altitude), 6)
@@ -141,19 +149,23 @@ class CoverPlanner:
         return self._bands[key]
 
     def lanes(self, altitude):
-        """Per heading: [(view row, lateral coordinate)] of the lawnmower's lanes (lawnmower.py)."""
+        """(own, all, LaneGeometry): per heading, [(view row, lateral coordinate)] of this UAV's share
+        of the lawnmower's lanes (lawnmower.py), and of all of them."""
         key = round(float(altitude), 6)
         if key not in self._lanes:
-            found, _ = lawnmower.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
+            found, geom = lawnmower.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
                                        self.params.margin)
-            r = self.raster
-            out = [[] for _ in HEADINGS]
-            for name, c in found:
-                k = NAMES.index(name)
-                i = j = int(math.floor((c - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
-                out[k].append((grid_to_view(k, i, j, r.nx, r.ny)[0], c))
-            self._lanes[key] = out
+            self._lanes[key] = (self._rows(lawnmower.share(found, self.index, self.count)), self._rows(found), geom)
         return self._lanes[key]
+
+    def _rows(self, lanes):
+        r = self.raster
+        out = [[] for _ in HEADINGS]
+        for name, c in lanes:
+            k = NAMES.index(name)
+            i = j = int(math.floor((c - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
+            out[k].append((grid_to_view(k, i, j, r.nx, r.ny)[0], c))
+        return out
 
     def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
         """The inputs of the next ``plan_steps`` steps along the current pass (the
@@ -190,15 +202,19 @@ class CoverPlanner:
 
     # --- deciding ------------------------------------------------------------------
     def _decide(self, state, neighbour_plans, done):
-        """Keep the current pass while it keeps at least half of the value it was
-        chosen for. What the lower-id neighbours will see along their plans (rolled
+        """Fly a pass once on it; while approaching, keep a lane of the share while it
+        has value, another pass while it keeps half of the value it was chosen for. What the lower-id neighbours will see along their plans (rolled
         out as eq. 24 does, then straight on if they end on a pass) is not counted."""
         masks = self._grid().copy()
-        for start, inputs in neighbour_plans:
-            self._claim_plan(masks, start, inputs)
+        if self.params.claim_plans:
+            for start, inputs in neighbour_plans:
+                self._claim_plan(masks, start, inputs)
         if not done and self.goal is not None:
+            if self.follower.index >= self.pass_index:      # on the pass: fly it to its end
+                return
             k, row, _ = self.goal
-            if self._passes(masks, k, state.z)[0][row] * 2 >= self.goal_value > 0:
+            left = self._passes(masks, k, state.z)[0][row]
+            if left > 0 and ((k, row) in self.flown or left * 2 >= self.goal_value):
                 return
         best = self._best((state.x, state.y, state.heading), masks, state.z)
         if best is None:
@@ -211,6 +227,7 @@ class CoverPlanner:
         _, k, row, lat, approach, end = choice[:6]
         h = HEADINGS[k]
         _, pts = path_points(pose, approach, p.turn_radius)
+        self.pass_index = len(pts) - 1
         stop = (end[0] + p.lookahead * math.cos(h), end[1] + p.lookahead * math.sin(h))
         self.follower = PathFollower(np.vstack([pts, line_points(approach[:2], stop)[1:]]), self.dynamics,
                                      p.lookahead, p.rate_gain)
@@ -310,26 +327,71 @@ class CoverPlanner:
             rows.append((row, r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell))
         return rows
 
-    def _rate(self, pose, k, row, lat, value, u0, u1):
-        """(score, k, row, lat, approach pose, pass end, (u0, u1), value): score = value per second."""
+    def _rate(self, pose, k, row, lat, value, u0, u1, ends=None):
+        """(score, k, row, lat, approach pose, pass end, (u0, u1), value, seconds, ends):
+        score = value per second of flight (Dubins approach, lead-in, pass). A lane
+        is flown whole (``ends``: its approach pose and end, lawnmower.lane_ends);
+        another row from u0 to u1, widened by ``end_margin``."""
         p, h = self.params, HEADINGS[k]
-        a, b = self._pass_pose(k, lat, u0 - 1), self._pass_pose(k, lat, u1 + 1)
-        approach = (a[0] - p.lead_in * math.cos(h), a[1] - p.lead_in * math.sin(h), h)
-        t = (shortest(pose, approach, p.turn_radius)[0] + p.lead_in + math.dist(a, b)) / self.dynamics.speed
-        return (value / t, k, row, lat, approach, b, (u0, u1), value)
+        if ends is None:
+            m = int(math.ceil(p.end_margin / p.cell))
+            a, b = self._pass_pose(k, lat, u0 - m), self._pass_pose(k, lat, u1 + m)
+            approach = (a[0] - p.lead_in * math.cos(h), a[1] - p.lead_in * math.sin(h), h)
+            u0, u1 = u0 - m, u1 + m
+        else:
+            approach, b = ends
+        t = (shortest(pose, approach, p.turn_radius)[0] + math.dist(approach[:2], b)) / self.dynamics.speed
+        return (value / t, k, row, lat, approach, b, (u0, u1), value, t, ends)
+
+    def _exit_pose(self, choice):
+        h = HEADINGS[choice[1]]
+        b = choice[5]
+        return (b[0] + self.params.lookahead * math.cos(h), b[1] + self.params.lookahead * math.sin(h), h)
 
     def _best(self, pose, masks, altitude):
-        """The best pass over the lanes of every heading; over every row if no lane has value."""
-        for sets in (self.lanes(altitude), None):
-            best = None
+        """The next pass: while this UAV's share has lanes it has not flown, the first
+        of them in the order of the shortest Dubins tour (as the lawnmower orders its
+        block); then the best of the lanes with value left, then of every row, by
+        value per second of the pass and of the best pass after it (two-pass
+        look-ahead, so that a UAV does not end a pass where nothing is left next)."""
+        own, lanes, geom = self.lanes(altitude)
+        mine, found = [], []
+        for k in range(len(HEADINGS)):
+            value, u0, u1 = self._passes(masks, k, altitude)
+            ours = {row for row, _ in own[k]}
+            for row, lat in lanes[k]:
+                own_lane = row in ours and (k, row) not in self.flown
+                if value[row] > 0 or own_lane:
+                    approach, _, end = lawnmower.lane_ends(self.region, (NAMES[k], lat), geom, self.params.lead_in)
+                    c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]), (approach, end))
+                    (mine if own_lane else found).append(c)
+        if mine:
+            jobs = [(c[4], self._exit_pose(c)) for c in mine]
+            first = mine[lawnmower.best_order(pose, jobs, self.params.turn_radius)[0]]
+            self.flown.add(first[1:3])
+            return first
+        if not found:
             for k in range(len(HEADINGS)):
                 value, u0, u1 = self._passes(masks, k, altitude)
-                rows = sets[k] if sets is not None else self._candidates(k, altitude)
-                for row, lat in rows:
-                    if value[row] > 0:
-                        c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]))
-                        if best is None or c[0] > best[0]:
-                            best = c
-            if best is not None:
-                return best
-        return None
+                found.extend(self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]))
+                             for row, lat in self._candidates(k, altitude) if value[row] > 0)
+        return self._with_next(found) if found else None
+
+    def _with_next(self, found):
+        """The candidate A maximising (v_A + v_B) / (t_A + t_B from A's end), over the
+        best few by value per second; ties: enumeration order."""
+        p = self.params
+        top = sorted(range(len(found)), key=lambda n: -found[n][0])[:p.lookahead_candidates]
+        best, best_score = None, -1.0
+        for n in top:
+            a = found[n]
+            end = self._exit_pose(a)
+            score = a[0]
+            for m in top:
+                if m == n or (found[m][1], found[m][2]) == (a[1], a[2]):
+                    continue
+                b = self._rate(end, *found[m][1:4], found[m][7], *found[m][6], found[m][9])
+                score = max(score, (a[7] + b[7]) / (a[8] + b[8]))
+            if score > best_score:
+                best, best_score = a, score
+        return best

@@ -35,8 +35,8 @@ HEADINGS = {"E": 0.0, "N": math.pi / 2, "W": math.pi, "S": -math.pi / 2}
 @dataclass(frozen=True)
 class LawnmowerParams:
     margin: float = 2.0               # m, taken off the swath and added to the lane ends
-    turn_radius: float = 70.0         # m, Dubins radius (>= V / yaw_rate_bound = 55 m)
-    lead_in: float = 50.0             # m of straight flight before a lane starts
+    turn_radius: float = 60.0         # m, Dubins radius (>= V / yaw_rate_bound = 55 m)
+    lead_in: float = 30.0             # m of straight flight before a lane starts
     lookahead: float = 40.0           # m, pure pursuit
     rate_gain: float = 2.0            # 1/s, input per rad/s of yaw-rate error
 
@@ -136,10 +136,23 @@ def lane_ends(region, lane, geom, lead_in):
     return approach, start, end
 
 
-def split(items, index, count):
-    """Contiguous block ``index`` of ``count`` of a list."""
-    n = len(items)
-    return items[round(index * n / count):round((index + 1) * n / count)]
+def share(lanes, index, count):
+    """The lanes [(heading name, lateral coordinate)] UAV ``index`` of ``count`` flies
+    first. The first half of the fleet takes the east-west lanes, the rest the
+    north-south ones; within a group of G, the lanes of one heading are cut into
+    G contiguous blocks and UAV g takes block g of the first heading (W or S) and
+    block g + ceil(G / 2) of the other, so that its lanes of opposite headings are
+    far enough apart for plain U-turns (racetrack)."""
+    if count == 1:
+        return list(lanes)
+    ew = count // 2
+    group, g, size = (("W", "E"), index, ew) if index < ew else (("S", "N"), index - ew, count - ew)
+    out = []
+    for h, shift in zip(group, (0, -(-size // 2))):
+        mine = sorted(c for name, c in lanes if name == h)
+        b = (g + shift) % size
+        out.extend((h, c) for c in mine[round(b * len(mine) / size):round((b + 1) * len(mine) / size)])
+    return out
 
 
 def best_order(pose, jobs, radius):
@@ -189,7 +202,7 @@ class LawnmowerPlanner:
         if self.lanes is None:
             all_lanes, self.geom = lanes(self.region, self.geometry, self.seeker, self.dynamics, state.z,
                                          self.params.margin)
-            self.lanes = split(all_lanes, self.index, self.count)
+            self.lanes = share(all_lanes, self.index, self.count)
         p = self.params
         legs = [lane_ends(self.region, lane, self.geom, p.lead_in) for lane in self.lanes]
         ahead = p.lookahead
