@@ -10,7 +10,7 @@ import time
 from test_ros_run import resolve
 
 KEYS = ["step", "unexplored_area", "unexplored_area_per_cone", "target_set_area", "uncertainty",
-        "targets_detected", "targets_known_by_all", "invariant_violations"]
+        "targets_detected", "targets_known_by_all", "invariant_violations", "unexplored_area_max", "certified"]
 
 
 def read_jsonl(path):
@@ -38,6 +38,22 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
         assert 0 < lat["first_hop_median"] <= lat["median"] <= lat["p99"], lat
     for log in out.glob("*.log"):          # no timeouts, no rejections: every message on time
         assert "WARN" not in log.read_text(), log.read_text()
+
+
+def test_multiprocess_cover_planner_equals_the_in_process_runner(tmp_path):
+    """The same with the cover planner (its plans carry 64 inputs): 20 steps."""
+    from uav_search_tools.runner import MissionParams, paper_scenario, run
+    out = tmp_path / "cover"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--seed", "4", "--duration", "10", "--planner", "cover",
+                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr + r.stdout
+    multi = read_jsonl(out / "metrics.jsonl")
+    records, _, _ = run(paper_scenario(4), MissionParams(duration=10.0, planner="cover"))
+    assert len(multi) == len(records) == 20
+    for a, b in zip(multi, records):
+        for k in KEYS + ["uav_states"]:
+            assert a[k] == b[k], (a["step"], k, a[k], b[k])
+    assert json.loads((out / "summary.json").read_text())["rejections"] == {}
 
 
 def _start(out, **popen):

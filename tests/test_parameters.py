@@ -73,6 +73,11 @@ def test_tool_node_yaml_has_every_declared_default(ros_context, tmp_path, yaml_f
     ("planner", "random", "planner"),
     ("mpc.cell", "2.5", "mpc.cell"),
     ("no.such", 1, "unknown parameter"),
+    ("lawnmower.turn_radius", 0.0, "lawnmower.turn_radius"),
+    ("lawnmower.margin", -1.0, "lawnmower.margin"),
+    ("cover.cell", 0.5, "cover.cell"),
+    ("cover.plan_steps", 65, "cover.plan_steps"),
+    ("cover.claim_plans", 1, "cover.claim_plans"),
 ])
 def test_bad_values_are_refused_by_name(name, value, message):
     with pytest.raises(ValueError, match=message.replace(".", r"\.")):

@@ -83,7 +83,7 @@ def test_animation_has_one_frame_per_chosen_step(short_run, tmp_path):
 
 def _montecarlo(out, **popen):
     return subprocess.Popen([resolve("uav_search_tools", "montecarlo"), "--runs", "3", "--duration", "4",
-                             "--jobs", "2", "--out", str(out)], start_new_session=True,
+                             "--planners", "mpc", "lawnmower", "--jobs", "2", "--out", str(out)], start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
 

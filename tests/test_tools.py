@@ -28,13 +28,14 @@ def test_recorded_sets_pass_the_independent_check_and_tampering_fails(tmp_path):
     assert bad.returncode == 1 and f"target {j}: listed target outside its set" in bad.stdout
 
 
-def test_compare_runs_both_planners_on_the_same_seeds(tmp_path):
+def test_compare_runs_every_planner_on_the_same_seeds(tmp_path):
     r = subprocess.run([resolve("uav_search_tools", "compare"), "--seeds", "1", "2", "--duration", "10",
                         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     rows = json.loads((tmp_path / "checkpoints.json").read_text())
-    assert sorted((x["planner"], x["seed"]) for x in rows) == [("lawnmower", 1), ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
-    assert "mpc" in r.stdout and "lawnmower" in r.stdout
+    assert sorted((x["planner"], x["seed"]) for x in rows) == [("cover", 1), ("cover", 2), ("lawnmower", 1),
+                                                               ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
+    assert "mpc" in r.stdout and "lawnmower" in r.stdout and "cover" in r.stdout and "certified 0/2" in r.stdout
     for x in rows:
         assert x["summary"]["invariant_violations"] == 0 and x["unexplored_area"]["0"] == 90000.0
 

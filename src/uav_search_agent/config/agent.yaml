@@ -1,6 +1,6 @@
 # Parameters of one uav_search_agent node (one per UAV), every default written down.
 # Units: m, s, rad. Names and meanings: docs/parameters.md. The launcher sets uav_id, fleet
-# and planner per process; seeker, dynamics and estimator must match the world's.
+# and planner (mpc, lawnmower or cover) per process; seeker, dynamics and estimator must match the world's.
 /**:
   ros__parameters:
     uav_id: 1
@@ -24,5 +24,18 @@
       lam: 100.0
       cell: 2.5
       heading_bins: 720
-    lawnmower: {lane_spacing: 60.0, capture_radius: 25.0, heading_gain: 1.0, rate_gain: 2.0}
+    lawnmower: {margin: 2.0, turn_radius: 60.0, lead_in: 30.0, lookahead: 40.0, rate_gain: 2.0}
+    cover:
+      cell: 5.0
+      turn_radius: 60.0
+      lead_in: 30.0
+      lookahead: 40.0
+      rate_gain: 2.0
+      recheck_steps: 10
+      claim_plans: false
+      end_margin: 10.0
+      lookahead_candidates: 12
+      plan_steps: 64
+      margin: 2.0
+      straight_tolerance: 0.02
     planner: mpc

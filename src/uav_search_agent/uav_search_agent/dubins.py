@@ -115,7 +115,7 @@ class PathFollower:
     further along the path than the nearest one; desired yaw rate
     2 V sin(angle to aim) / lookahead, yaw-rate loop u = gain (r_des - r)."""
 
-    def __init__(self, points, dynamics, lookahead=20.0, rate_gain=2.0, spacing=1.0):
+    def __init__(self, points, dynamics, lookahead=40.0, rate_gain=2.0, spacing=1.0):
         self.points, self.dynamics = points, dynamics
         self.lookahead, self.rate_gain, self.spacing = lookahead, rate_gain, spacing
         self.index = 0

@@ -280,7 +280,7 @@ def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, toleranc
 METRIC_FIELDS = {"time": float, "unexplored_area": float, "unexplored_area_per_cone": list,
                  "unexplored_area_low_cones": float, "unexplored_area_high_cones": float,
                  "target_set_area": float, "uncertainty": float, "targets_detected": int,
-                 "invariant_violations": int}
+                 "invariant_violations": int, "unexplored_area_max": float, "certified": bool}
 
 
 def metrics_msg(rec, stamp=None):

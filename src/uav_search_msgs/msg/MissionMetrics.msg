@@ -10,3 +10,5 @@ float64 target_set_area               # phi(X_k), union of the target sets
 float64 uncertainty                   # Phi_k, eq. (13)-(14)
 uint32 targets_detected               # distinct targets in the list of at least one UAV
 uint32 invariant_violations           # DESIGN.md invariant, checked on ground truth
+float64 unexplored_area_max           # max over UAVs of phi(Xbar_i): the certificate's figure
+bool certified                        # every UAV's phi(Xbar_i) <= 0.1% of the region (truth.CERTIFY_FRACTION)

@@ -64,7 +64,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="benchmark", description=__doc__)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
+    ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--no-invariant", action="store_true", help="skip the per-step ground-truth check")
     ap.add_argument("--launcher", choices=("lockstep", "realtime"), default=None,
                     help="benchmark the multi-process system (start) in this mode instead")

@@ -1,9 +1,10 @@
-"""``compare``: the SM-MPC and the lawnmower baseline on the same seeds (paper scenario).
+"""``compare``: the planners (SM-MPC, lawnmower, cover) on the same seeds (paper scenario).
 
-Runs both planners in-process on every seed (in parallel over the cores),
+Runs the planners in-process on every seed (in parallel over the cores),
 writes each run's metrics.jsonl and summary.json under ``--out``, and prints
 a table: mean over seeds of phi(Xbar) at the checkpoints, of the targets
-detected, and of the time until all targets are detected.
+detected, of the time until all targets are detected, and the runs certified
+(every UAV's phi(Xbar_i) <= 0.1% of the region) with their mean time to certify.
 """
 import argparse
 from concurrent.futures import ProcessPoolExecutor
@@ -14,6 +15,8 @@ import sys
 import numpy as np
 
 from uav_search_world.scenario import ScenarioParams, generate
+
+from uav_search_agent.agent import PLANNERS
 
 from .runner import MissionParams, run
 
@@ -32,7 +35,7 @@ def one(job):
 
 def table(results, duration):
     lines = []
-    for planner in ("mpc", "lawnmower"):
+    for planner in PLANNERS:
         rows = [r for r in results if r[0] == planner]
         if not rows:
             continue
@@ -45,15 +48,21 @@ def table(results, duration):
                      "  ".join(f"{t:.0f}s: {means[t]:8.0f}" for t in cps) +
                      f"  | targets detected {detected:.1f}/10, all detected in {len(done)}/{len(rows)} runs"
                      + (f" (mean {np.mean(done):.1f} s)" if done else "")
+                     + _certified(rows)
                      + f"  | violations {sum(r[3]['invariant_violations'] for r in rows)}")
     return "\n".join(lines)
+
+
+def _certified(rows):
+    times = [r[3]["time_to_certify"] for r in rows if r[3]["time_to_certify"] is not None]
+    return (f"  | certified {len(times)}/{len(rows)} runs" + (f" (mean {np.mean(times):.1f} s)" if times else ""))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="compare", description=__doc__)
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(1, 11)))
     ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--planners", nargs="+", choices=("mpc", "lawnmower"), default=["mpc", "lawnmower"])
+    ap.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=os.path.join("results", "compare"))
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)

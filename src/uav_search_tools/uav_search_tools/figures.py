@@ -123,12 +123,18 @@ def curve_stats(runs, key):
             np.sqrt(((values - mean) ** 2).mean(axis=0)))
 
 
-def curves_figure(runs, baseline=None, labels=("SM-MPC", "lawnmower")):
-    """Fig. 5 over ``runs``; with ``baseline`` runs, the same curves beside it."""
-    groups = [(labels[0], runs)] + ([(labels[1], baseline)] if baseline else [])
-    fig, axes = plt.subplots(1, len(groups), figsize=(6.5 * len(groups), 4.6), sharey=True, squeeze=False)
+def curves_figure(runs, baseline=None, labels=("SM-MPC", "lawnmower"), groups=None):
+    """Fig. 5 over ``runs``; with ``baseline`` runs, the same curves beside it;
+    ``groups`` [(label, runs)]: one panel per group (every planner) instead."""
+    if groups is None:
+        groups = [(labels[0], runs)] + ([(labels[1], baseline)] if baseline else [])
+    cols = min(4, len(groups))
+    rows = -(-len(groups) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 4.6 * rows), sharey=True, squeeze=False)
+    for ax in axes.ravel()[len(groups):]:
+        ax.set_visible(False)
     data = {}
-    for ax, (name, group) in zip(axes[0], groups):
+    for ax, (name, group) in zip(axes.ravel(), groups):
         data[name] = {}
         for key, label, c in CURVES:
             t, mean, rms = curve_stats(group, key)

@@ -14,7 +14,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--uavs", type=int, default=4)
     ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
+    ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
+    ap.add_argument("--stop-when-certified", action="store_true",
+                    help="end the mission once every UAV's phi(Xbar_i) <= 0.1%% of the region")
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
@@ -25,7 +27,8 @@ def main(argv=None):
                 else generate(args.seed, ScenarioParams(uav_count=args.uavs)))
     out = args.out or os.path.join("results", f"inprocess-seed{args.seed}")
     record = args.record_sets or args.sets_steps is not None
-    _, summary, _ = run(scenario, MissionParams(duration=args.duration, planner=args.planner), out, record,
+    _, summary, _ = run(scenario, MissionParams(duration=args.duration, planner=args.planner,
+                                                      stop_when_certified=args.stop_when_certified), out, record,
                         sets_steps=set(args.sets_steps) if args.sets_steps else None)
     print(json.dumps(summary, indent=2))
     return 0

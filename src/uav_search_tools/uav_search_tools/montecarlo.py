@@ -1,12 +1,16 @@
 """``montecarlo``: R seeded runs of the paper's scenario (default 30, as Sec. VI),
-SM-MPC and the lawnmower baseline on the same seeds, in parallel over the cores.
+every planner on the same seeds, in parallel over the cores.
+
+Planners: ``--planners`` (default: mpc lawnmower cover); ``--mpc-alpha1 A ...``
+adds the SM-MPC with alpha1 = A in eq. (27) as the variant ``mpc-alpha1-A``
+(the alpha1 sensitivity study; ``mpc`` itself is the paper's 0.002).
 
 Results in one directory:
   runs/<planner>/seed<NNN>/   metrics.jsonl, summary.json, scenario.yaml of each run
-  summary.json, summary.md    mean and spread of the time to detect all targets,
-                              the area left at the end and the compute time
-  curves.png/svg              Fig. 5 for both planners; map.png/svg: Fig. 4 of the
-                              first seed at step 191 (as the paper's) or the last
+  summary.json, summary.md    per planner: certified runs, time to certify, time to
+                              detect all targets, phi(Xbar) at 150/300/600 s, compute time
+  curves.png/svg              Fig. 5 for every planner; map.png/svg: Fig. 4 of the
+                              first planner's first seed at step 191 (as the paper's)
 Resumable: a run is published by renaming its finished directory, so a killed
 Monte Carlo restarted with the same arguments redoes only the missing runs.
 """
@@ -19,11 +23,31 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+from dataclasses import replace
+
+from uav_search_agent.agent import PLANNERS, AgentParams
+
 from .mission_data import read_jsonl
 from .runner import MissionParams, paper_scenario, run
 
-PLANNERS = ("mpc", "lawnmower")
 MAP_STEP = 191                                   # the paper's Fig. 4
+ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
+LABELS = {"mpc": "SM-MPC", "lawnmower": "lawnmower", "cover": "cover"}
+
+
+def mission_params(name, duration):
+    """MissionParams of a planner name: an agent.PLANNERS entry or mpc-alpha1-<A>."""
+    if name.startswith(ALPHA1):
+        a = AgentParams()
+        agent = replace(a, mpc=replace(a.mpc, alpha1=float(name[len(ALPHA1):])))
+        return MissionParams(duration=duration, planner="mpc", agent=agent)
+    if name not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS} or {ALPHA1}<alpha1>, got {name!r}")
+    return MissionParams(duration=duration, planner=name)
+
+
+def label(name):
+    return LABELS.get(name, f"SM-MPC, alpha1 = {name[len(ALPHA1):]}" if name.startswith(ALPHA1) else name)
 
 
 def run_dir(out, planner, seed):
@@ -35,7 +59,7 @@ def one_run(out, planner, seed, duration, sets_steps):
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
-    _, summary, _ = run(paper_scenario(seed), MissionParams(duration=duration, planner=planner), tmp,
+    _, summary, _ = run(paper_scenario(seed), mission_params(planner, duration), tmp,
                         record_sets=bool(sets_steps), sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
@@ -96,12 +120,21 @@ def summarize_runs(out, seeds, planners):
     results, compute = {}, {}
     for planner in planners:
         sums = [_read_json(os.path.join(run_dir(out, planner, s), "summary.json")) for s in seeds]
+
+        def found(key):
+            return [s[key] for s in sums if s.get(key) is not None]
         results[planner] = {
             "runs": len(sums),
-            "all_targets_detected_runs": sum(1 for s in sums if s["time_all_detected"] is not None),
-            "time_all_targets_detected_s": _stats([s["time_all_detected"] for s in sums
-                                                   if s["time_all_detected"] is not None]),
+            "certified_runs": len(found("time_to_certify")),
+            "time_to_certify_s": _stats(found("time_to_certify")),
+            "certified_exact_runs": len(found("time_to_certify_exact")),
+            "time_to_certify_exact_s": _stats(found("time_to_certify_exact")),
+            "all_targets_detected_runs": len(found("time_all_detected")),
+            "time_all_targets_detected_s": _stats(found("time_all_detected")),
             "targets_detected": _stats([float(s["targets_detected"]) for s in sums]),
+            "unexplored_area_at_m2": {t: _stats([s["unexplored_area_at"][t] for s in sums
+                                                 if s["unexplored_area_at"].get(t) is not None])
+                                      for t in ("150", "300", "600")},
             "unexplored_area_at_end_m2": _stats([s["unexplored_area_end"] for s in sums]),
             "invariant_violations": sum(s["invariant_violations"] for s in sums),
         }
@@ -109,23 +142,31 @@ def summarize_runs(out, seeds, planners):
     return {"seeds": list(seeds), "results": results, "compute": compute}
 
 
+def _spread(t, digits=1):
+    return f"{t['mean']:.{digits}f} ± {t['std']:.{digits}f} [{t['min']:.{digits}f}, {t['max']:.{digits}f}]" if t["n"] else "-"
+
+
 def table(summary, duration):
-    rows = ["| planner | runs | all targets detected | time to detect all (s) | targets detected | "
-            f"area left at {duration:g} s (m^2) | compute time per run (s) |", "|---|---|---|---|---|---|---|"]
+    rows = ["| planner | runs | certified | time to certify (s) | exactly empty | time to detect all (s) | "
+            "phi(Xbar) at 150 / 300 / 600 s (m^2) | violations | compute time per run (s) |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for planner, r in summary["results"].items():
-        t, a = r["time_all_targets_detected_s"], r["unexplored_area_at_end_m2"]
-        c, d = summary["compute"][planner]["compute_time_s"], r["targets_detected"]
-        rows.append(f"| {planner} | {r['runs']} | {r['all_targets_detected_runs']} | "
-                    + (f"{t['mean']:.1f} ± {t['std']:.1f} [{t['min']:.1f}, {t['max']:.1f}]" if t["n"] else "-")
-                    + f" | {d['mean']:.2f} | {a['mean']:.0f} ± {a['std']:.0f} | {c['mean']:.1f} ± {c['std']:.1f} |")
+        c = summary["compute"][planner]["compute_time_s"]
+        at = " / ".join(f"{a['mean']:.0f}" if a["n"] else "-" for a in r["unexplored_area_at_m2"].values())
+        exact = r["time_to_certify_exact_s"]
+        rows.append(f"| {planner} | {r['runs']} | {r['certified_runs']} | {_spread(r['time_to_certify_s'])} | "
+                    f"{r['certified_exact_runs']}" + (f" (mean {exact['mean']:.1f} s)" if exact["n"] else "")
+                    + f" | {_spread(r['time_all_targets_detected_s'])} ({r['all_targets_detected_runs']} runs) | "
+                    f"{at} | {r['invariant_violations']} | {c['mean']:.1f} ± {c['std']:.1f} |")
     return "\n".join(rows) + "\n"
 
 
 def figures(out, seeds, planners):
     from . import figures as fig_mod
     from .mission_data import load_results
-    runs = {p: [read_jsonl(os.path.join(run_dir(out, p, s), "metrics.jsonl")) for s in seeds] for p in planners}
-    fig, _ = fig_mod.curves_figure(runs["mpc"], runs.get("lawnmower"))
+    groups = [(label(p), [read_jsonl(os.path.join(run_dir(out, p, s), "metrics.jsonl")) for s in seeds])
+              for p in planners]
+    fig, _ = fig_mod.curves_figure(None, groups=groups)
     paths = fig_mod.save(fig, os.path.join(out, "curves"))
     data = load_results(run_dir(out, planners[0], seeds[0]))
     if data.sets:
@@ -141,19 +182,27 @@ def parse_args(argv):
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel runs (default: the cores)")
-    ap.add_argument("--no-baseline", action="store_true", help="SM-MPC only, no lawnmower runs")
+    ap.add_argument("--planners", nargs="+", default=list(PLANNERS), help=f"any of {PLANNERS}")
+    ap.add_argument("--mpc-alpha1", type=float, nargs="+", default=[], metavar="A",
+                    help=f"also run the SM-MPC with alpha1 = A (named {ALPHA1}A)")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--out", default=os.path.join("results", "montecarlo"))
     args = ap.parse_args(argv)
     if args.runs < 1 or args.jobs < 1 or not args.duration > 0:
         ap.error("--runs and --jobs must be >= 1 and --duration > 0")
+    bad = [p for p in args.planners if p not in PLANNERS]
+    if bad:
+        ap.error(f"--planners: unknown {bad}, choose from {PLANNERS}")
+    if not all(math.isfinite(a) for a in args.mpc_alpha1):
+        ap.error("--mpc-alpha1 values must be finite")
+    args.planners = list(dict.fromkeys(args.planners + [f"{ALPHA1}{a:g}" for a in args.mpc_alpha1]))
     return args
 
 
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     seeds = list(range(args.first_seed, args.first_seed + args.runs))
-    planners = PLANNERS[:1] if args.no_baseline else PLANNERS
+    planners = args.planners
     steps = int(round(args.duration / MissionParams().agent.dynamics.period))
     map_steps = {MAP_STEP if MAP_STEP < steps else steps - 1}
     todo = pending(args.out, seeds, planners)

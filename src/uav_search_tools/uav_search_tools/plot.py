@@ -37,6 +37,8 @@ def parse_args(argv):
     c = sub.add_parser("curves", help="Fig. 5: mean and RMS band over runs")
     c.add_argument("--from", dest="source", nargs="+", required=True)
     c.add_argument("--baseline", nargs="+", default=None, help="lawnmower runs on the same seeds")
+    c.add_argument("--planners", nargs="+", default=None,
+                   help="Monte Carlo directories: one panel per planner (e.g. mpc lawnmower cover)")
     c.add_argument("--out", default=None, help="output stem (default <first source>/curves)")
     a = sub.add_parser("animation", help="GIF or MP4 of a mission")
     a.add_argument("--from", dest="source", required=True)
@@ -64,9 +66,15 @@ def main(argv=None):
         paths = figures.save(fig, args.out or _default(args.source, "map"), args.formats)
         print(f"plot: map of UAV {args.uav} at step {content['step']}: {', '.join(paths)}")
     elif args.figure == "curves":
-        runs = [r for s in args.source for r in run_records(s)]
-        baseline = [r for s in args.baseline for r in run_records(s, "lawnmower")] if args.baseline else None
-        fig, _ = figures.curves_figure(runs, baseline)
+        if args.planners:
+            from .montecarlo import label
+            groups = [(label(p), [r for s in args.source for r in run_records(s, p)]) for p in args.planners]
+            runs = [r for _, g in groups for r in g]
+            fig, _ = figures.curves_figure(None, groups=groups)
+        else:
+            runs = [r for s in args.source for r in run_records(s)]
+            baseline = [r for s in args.baseline for r in run_records(s, "lawnmower")] if args.baseline else None
+            fig, _ = figures.curves_figure(runs, baseline)
         paths = figures.save(fig, args.out or _default(args.source[0], "curves"), args.formats)
         print(f"plot: curves over {len(runs)} run(s): {', '.join(paths)}")
     else:

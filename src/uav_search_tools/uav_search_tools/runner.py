@@ -24,8 +24,9 @@ from uav_search_world.world import World, WorldParams
 @dataclass(frozen=True)
 class MissionParams:
     duration: float = 600.0                 # s
-    planner: str = "mpc"                    # "mpc" or "lawnmower"
+    planner: str = "mpc"                    # agent.PLANNERS: "mpc", "lawnmower" or "cover"
     check_invariant: bool = True
+    stop_when_certified: bool = False       # end the mission at the first certified step (truth.py)
     agent: AgentParams = field(default_factory=AgentParams)
     world: WorldParams = field(default_factory=WorldParams)
 
@@ -110,10 +111,13 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
     try:
         for _ in range(mission.steps):
             records.append(mission.step())
+            stop = params.stop_when_certified and records[-1]["certified"]
             if sets_file and (sets_steps is None or records[-1]["step"] in sets_steps):
                 sets_file.write(json.dumps(mission.sets_record(records[-1]["step"])) + "\n")
             if progress:
                 progress(len(records), mission.steps)
+            if stop:
+                break
     finally:
         if sets_file:
             sets_file.close()

@@ -28,7 +28,7 @@ def parse_args(argv):
     ap.add_argument("--uavs", type=int, default=4, help="number of UAVs (paper: 4)")
     ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds (paper: 600)")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    ap.add_argument("--planner", choices=("mpc", "lawnmower"), default="mpc")
+    ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--scenario-file", default="", help="scenario YAML instead of --seed")
     ap.add_argument("--out", default=None, help="output directory (default results/mission-seed<seed>)")
     ap.add_argument("--world-params", default=None, help="world node parameter YAML")

@@ -2,8 +2,11 @@
 
 Per UAV: the step of its last shared estimate, the area left per cone
 (phi(Xbar_{i,l}), from the PolygonSet summaries), the targets it lists, its
-neighbours (communication graph) and the invariant violations of that estimate
-against the ground truth; under the table, the world's Fig. 5 metrics.
+neighbours (communication graph), whether it is certified (phi(Xbar_i) <= 0.1% of
+the region, truth.CERTIFY_FRACTION: "yes" when the sum of its per-cone areas is
+under that, "no" when one cone's area is over it, "?" between: the union is
+not in the summaries) and the invariant violations of that estimate against
+the ground truth; under the table, the world's Fig. 5 metrics and certificate.
 Parameters: ``fleet`` (UAV ids), ``rate`` (refreshes per second, wall time),
 ``check_invariant`` (decode the latest estimates at each refresh), ``tile_size``
 (the agents' estimator.tile_size), ``clear`` (redraw in place with ANSI codes).
@@ -18,24 +21,25 @@ from uav_search_agent.msg_conversions import MessageError, SetDecoder, estimate_
 from uav_search_agent.ros_main import run
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, SharedEstimate
-from uav_search_world.truth import invariant_violations
+from uav_search_world.truth import CERTIFY_FRACTION, invariant_violations
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 
 def render(rows, metrics=None):
     """The table as text: one row per UAV (dicts from WatchNode.rows)."""
-    lines = [f"{'UAV':>3} {'step':>5}  {'area left per cone (m^2)':<56} {'targets':<22} {'nbrs':<8} viol."]
+    lines = [f"{'UAV':>3} {'step':>5}  {'area left per cone (m^2)':<56} {'targets':<22} {'nbrs':<8} cert. viol."]
     for r in rows:
         cones = " ".join(f"{a / 1000:5.1f}k" for a in r["area_per_cone"]) if r["area_per_cone"] else "-"
         viol = "-" if r["violations"] is None else str(r["violations"])
         lines.append(f"{r['uav']:>3} {r['step'] if r['step'] is not None else '-':>5}  {cones:<56} "
                      f"{','.join(map(str, r['targets'])) or '-':<22} {','.join(map(str, r['neighbours'])) or '-':<8} "
-                     f"{viol}")
+                     f"{r.get('certified', '?'):<5} {viol}")
     if metrics is not None:
         lines.append(f"world step {metrics.step} (t = {metrics.time:g} s): phi(Xbar) {metrics.unexplored_area:.0f} m^2, "
                      f"phi(X) {metrics.target_set_area:.0f} m^2, {metrics.targets_detected} targets detected, "
-                     f"{metrics.invariant_violations} invariant violations")
+                     f"{metrics.invariant_violations} invariant violations; max over UAVs of phi(Xbar_i) "
+                     f"{metrics.unexplored_area_max:.0f} m^2, certified: {'yes' if metrics.certified else 'no'}")
     return "\n".join(lines)
 
 
@@ -85,6 +89,14 @@ class WatchNode(Node):
             return None
         return len(invariant_violations(uav, est, self.truth))
 
+    def certified(self, areas):
+        """"yes", "no" or "?" from the per-cone areas (see the module docstring)."""
+        if self.tiling is None or not areas:
+            return "?"
+        x0, y0, x1, y1 = self.tiling.region
+        limit = CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
+        return "yes" if sum(areas) <= limit else "no" if max(areas) > limit else "?"
+
     def rows(self):
         out = []
         for i in self.fleet:
@@ -93,6 +105,7 @@ class WatchNode(Node):
                         "area_per_cone": [float(s.area) for s in m.unexplored_sets] if m else [],
                         "targets": sorted(int(t.target_id) for t in m.targets) if m else [],
                         "neighbours": self.neighbours.get(i, []),
+                        "certified": self.certified([float(s.area) for s in m.unexplored_sets]) if m else "?",
                         "violations": self.violations(i, m) if m else None})
         return out
 

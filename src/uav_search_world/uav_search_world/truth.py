@@ -1,11 +1,19 @@
-"""Checks against the ground truth: the invariant of DESIGN.md and Fig. 5 metrics.
+"""Checks against the ground truth: the invariant of DESIGN.md, Fig. 5 metrics
+and the certificate.
 
-Only monitors, tests and the runner use this; agents never see it.
+Only monitors, tests and the runner use this; agents never see it. The
+certificate is what a user can know without ground truth: the fleet is
+certified at step k when every UAV's phi(Xbar_i) is at most CERTIFY_FRACTION
+of the region (then, up to that area, every target is in every UAV's list);
+the exact certificate, phi(Xbar_i) = 0 for every UAV, is reported beside it.
 """
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
+
+CERTIFY_FRACTION = 0.001              # of the region's area: the time-to-certify threshold
+CHECKPOINTS = (150.0, 300.0, 600.0)   # s: phi(Xbar) reported at these times
 
 
 @dataclass
@@ -50,6 +58,7 @@ def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
     high = [l for l in high if l < cone_count]
     return {
         "unexplored_area": float(np.mean(union)),
+        "unexplored_area_max": float(np.max(union)) if union else 0.0,
         "unexplored_area_per_cone": [float(v) for v in mean_cone],
         "unexplored_area_low_cones": float(mean_cone[low].mean()) if low else 0.0,
         "unexplored_area_high_cones": float(mean_cone[high].mean()) if high else 0.0,
@@ -64,6 +73,7 @@ def step_metrics(k, period, estimates, ids, targets, check_invariant=True, cache
     the tracks of the map figure and the animation."""
     rec = {"step": k, "time": k * period}
     rec.update(fig5_metrics(estimates, caches))
+    rec["certified"] = bool(estimates) and rec["unexplored_area_max"] <= certify_threshold(estimates[0])
     known = set()
     for e in estimates:
         known |= set(e.targets)
@@ -78,9 +88,34 @@ def step_metrics(k, period, estimates, ids, targets, check_invariant=True, cache
     return rec
 
 
+def certify_threshold(estimate):
+    """CERTIFY_FRACTION of the area of the region the estimate's sets tile, m^2."""
+    x0, y0, x1, y1 = estimate.unexplored.tiling.region
+    return CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
+
+
+def time_to_certify(records, threshold):
+    """(first time every UAV's phi(Xbar_i) <= threshold, first time all are 0), None if never."""
+    def first(limit):
+        return next((r["time"] for r in records if r["unexplored_area_max"] <= limit), None)
+    return first(threshold), first(0.0)
+
+
+def area_at(records, t):
+    """Mean phi(Xbar) at time t; None if the mission ended before, unless it ended
+    certified: then the last value, an upper bound (the sets only shrink)."""
+    for r in records:
+        if r["time"] >= t - 1e-9:
+            return r["unexplored_area"]
+    return records[-1]["unexplored_area"] if records and records[-1].get("certified") else None
+
+
 def summarize(records, scenario, wall, period):
-    """Mission summary: detection times, area left, compute time."""
+    """Mission summary: detection times, the certificate, area left, compute time."""
     n_targets = len(scenario.targets)
+    x0, y0, x1, y1 = scenario.params.region
+    threshold = CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
+    certify, certify_exact = time_to_certify(records, threshold)
 
     def first(pred):
         return next((r["time"] for r in records if pred(r)), None)
@@ -94,6 +129,10 @@ def summarize(records, scenario, wall, period):
         "time_all_detected": first(lambda r: r["targets_detected"] == n_targets),
         "time_all_known_by_all": first(lambda r: r["targets_known_by_all"] == n_targets),
         "time_unexplored_empty": first(lambda r: r["unexplored_area"] <= 0.0),
+        "certify_threshold_m2": threshold,
+        "time_to_certify": certify,
+        "time_to_certify_exact": certify_exact,
+        "unexplored_area_at": {f"{t:g}": area_at(records, t) for t in CHECKPOINTS},
         "unexplored_area_end": records[-1]["unexplored_area"] if records else None,
         "invariant_violations": sum(r["invariant_violations"] for r in records),
         "compute_time": wall,
