@@ -134,3 +134,23 @@ def test_cover_certifies_a_small_region():
     assert summary["time_to_certify"] is not None and summary["time_to_certify"] == records[-1]["time"] < 300.0
     assert summary["targets_detected"] == 3 and summary["invariant_violations"] == 0
     assert records[-1]["certified"] and not any(r["certified"] for r in records[:-1])
+
+
+def test_cover_discounts_what_a_neighbours_plan_will_see():
+    """With claim_plans, the ground a lower-id neighbour will see along its rolled-out
+    plan, and ahead of it when it ends straight at a cardinal heading, is not counted."""
+    from dataclasses import replace
+    from uav_search_agent.agent import Agent, AgentParams
+    a = Agent(2, replace(AgentParams(), planner="cover", cover=replace(AgentParams().cover, claim_plans=True)),
+              fleet=[1, 2])
+    p = a.planner
+    p.raster.sync(a.estimator.unexplored)
+    alone = p._grid().copy()
+    neighbour = (UavState(-60.0, 150.0, heading=0.0), (0.0,) * 8)       # 66 m east along y = 150
+    claimed = alone.copy()
+    p._claim_plan(claimed, *neighbour)
+    seen = alone & ~claimed
+    assert seen.sum() > 0 and not (claimed & ~alone).any()
+    cols = np.nonzero(seen.any(axis=(0, 1)))[0]
+    x = p.raster.x0 + (cols + 0.5) * p.raster.cell
+    assert x.max() == 297.5          # then straight on, past the plan's end, to the far border

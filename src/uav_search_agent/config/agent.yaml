@@ -32,6 +32,7 @@
       lookahead: 40.0
       rate_gain: 2.0
       recheck_steps: 10
+      refly_share: true
       claim_plans: false
       end_margin: 10.0
       lookahead_candidates: 12

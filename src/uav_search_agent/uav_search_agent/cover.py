@@ -42,6 +42,7 @@ class CoverParams:
     lookahead: float = 40.0           # m, pure pursuit
     rate_gain: float = 2.0            # 1/s
     recheck_steps: int = 10           # re-decide every so many steps
+    refly_share: bool = True          # once the share is flown, fly it again (as the lawnmower)
     claim_plans: bool = False         # discount what lower-id neighbours' plans will see (see docs)
     end_margin: float = 10.0          # m added at both ends of a pass (raster rounding)
     lookahead_candidates: int = 12    # passes ranked with their best successor
@@ -202,8 +203,8 @@ class CoverPlanner:
 
     # --- deciding ------------------------------------------------------------------
     def _decide(self, state, neighbour_plans, done):
-        """Fly a pass once on it; while approaching, keep a lane of the share while it
-        has value, another pass while it keeps half of the value it was chosen for. What the lower-id neighbours will see along their plans (rolled
+        """Fly a pass once on it; while approaching, keep a lane of the share, and
+        another pass while it keeps half of the value it was chosen for. What the lower-id neighbours will see along their plans (rolled
         out as eq. 24 does, then straight on if they end on a pass) is not counted."""
         masks = self._grid().copy()
         if self.params.claim_plans:
@@ -214,7 +215,7 @@ class CoverPlanner:
                 return
             k, row, _ = self.goal
             left = self._passes(masks, k, state.z)[0][row]
-            if left > 0 and ((k, row) in self.flown or left * 2 >= self.goal_value):
+            if (k, row) in self.flown or left * 2 >= self.goal_value > 0:
                 return
         best = self._best((state.x, state.y, state.heading), masks, state.z)
         if best is None:
@@ -351,9 +352,10 @@ class CoverPlanner:
     def _best(self, pose, masks, altitude):
         """The next pass: while this UAV's share has lanes it has not flown, the first
         of them in the order of the shortest Dubins tour (as the lawnmower orders its
-        block); then the best of the lanes with value left, then of every row, by
-        value per second of the pass and of the best pass after it (two-pass
-        look-ahead, so that a UAV does not end a pass where nothing is left next)."""
+        block); once all are flown, the share again (``refly_share``: flying it keeps
+        the UAV where its neighbours fly, so their estimates reach it), else the best
+        of the lanes with value left, then of every row, by value per second of the
+        pass and of the best pass after it (two-pass look-ahead)."""
         own, lanes, geom = self.lanes(altitude)
         mine, found = [], []
         for k in range(len(HEADINGS)):
@@ -365,6 +367,10 @@ class CoverPlanner:
                     approach, _, end = lawnmower.lane_ends(self.region, (NAMES[k], lat), geom, self.params.lead_in)
                     c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]), (approach, end))
                     (mine if own_lane else found).append(c)
+        if not mine and self.params.refly_share and all((k, row) in self.flown for k in range(len(HEADINGS))
+                                                         for row, _ in own[k]):
+            self.flown.clear()
+            return self._best(pose, masks, altitude)
         if mine:
             jobs = [(c[4], self._exit_pose(c)) for c in mine]
             first = mine[lawnmower.best_order(pose, jobs, self.params.turn_radius)[0]]

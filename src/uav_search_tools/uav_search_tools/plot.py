@@ -37,6 +37,8 @@ def parse_args(argv):
     c = sub.add_parser("curves", help="Fig. 5: mean and RMS band over runs")
     c.add_argument("--from", dest="source", nargs="+", required=True)
     c.add_argument("--baseline", nargs="+", default=None, help="lawnmower runs on the same seeds")
+    c.add_argument("--labels", nargs="+", default=None,
+                   help="one panel per --from source, with these labels (e.g. three planners on one seed)")
     c.add_argument("--planners", nargs="+", default=None,
                    help="Monte Carlo directories: one panel per planner (e.g. mpc lawnmower cover)")
     c.add_argument("--out", default=None, help="output stem (default <first source>/curves)")
@@ -66,7 +68,13 @@ def main(argv=None):
         paths = figures.save(fig, args.out or _default(args.source, "map"), args.formats)
         print(f"plot: map of UAV {args.uav} at step {content['step']}: {', '.join(paths)}")
     elif args.figure == "curves":
-        if args.planners:
+        if args.labels:
+            if len(args.labels) != len(args.source):
+                raise SystemExit("plot: --labels needs one label per --from source")
+            groups = [(name, run_records(s)) for name, s in zip(args.labels, args.source)]
+            runs = [r for _, g in groups for r in g]
+            fig, _ = figures.curves_figure(None, groups=groups)
+        elif args.planners:
             from .montecarlo import label
             groups = [(label(p), [r for s in args.source for r in run_records(s, p)]) for p in args.planners]
             runs = [r for _, g in groups for r in g]
