@@ -1,21 +1,22 @@
-"""Certifying planner ("cover"): straight passes chosen over the per-cone unexplored sets.
+"""Certifying planner ("cover"): straight passes over the per-cone unexplored sets.
 
-Beyond the paper (Sec. V plans h = 2 steps ahead): each UAV repeatedly picks
-one straight pass at a cardinal heading, flown after a Dubins approach, that
-clears the most unexplored (cone, ground) pairs of its own Xbar_{i,l} per
-second of flight, and tracks it by pure pursuit. Along a straight pass the
-seeker sees, through cone l, the ground at lateral offset e in a fixed range
-of distances ahead [a_min, a_max](l, e) (the footprint templates of mpc.py), so
-the value of every pass of one heading is a few shifted row sums of a raster
-of Xbar_l. Passes may start and end outside the region: that is where the
-low cones see its borders from.
+Beyond the paper (Sec. V plans h = 2 steps ahead): each UAV flies one straight
+pass at a cardinal heading at a time, reached by a Dubins path and tracked by
+pure pursuit (dubins.py). Its passes are first the lanes of its lawnmower share
+(lawnmower.py: the lane geometry that sees every point from all 8 cones), in the
+order of the shortest Dubins tour from where it is, then the share again
+(``refly_share``), or else the passes with value left in its own sets. Along a
+straight pass the seeker sees, through cone l, the ground at lateral offset e
+in a fixed range of distances ahead [a_min, a_max](l, e) (the footprint
+templates of mpc.py), so the value of every pass of one heading (the
+unexplored (cone, cell) pairs it clears) is a few shifted row sums of a raster
+of Xbar_l. Passes may start and end outside the region: that is where the low
+cones see its borders from.
 
 Information used: the UAV's own sets (its observations fused with its
-neighbours' estimates, eqs. 17-20) and the lower-id neighbours' plans
-(start_state, inputs), eq. (24): a neighbour flying straight at a cardinal
-heading is taken to be on a pass, and the ground it will see ahead is not
-counted again; a pass whose approach a lower-id neighbour is nearer to is
-worth ``yield_factor`` of its value. No ground truth, no central planner;
+neighbours' estimates, eqs. 17-20) and, with ``claim_plans``, the lower-id
+neighbours' plans (start_state, inputs), rolled out as eq. (24) does. Its own
+plan is its next ``plan_steps`` inputs. No ground truth, no central planner;
 deterministic (ties: first heading E, N, W, S, then the lowest row).
 """
 from dataclasses import dataclass
@@ -68,6 +69,9 @@ class CoverParams:
             raise ValueError(f"cover.lookahead_candidates must be an integer >= 1, got {self.lookahead_candidates!r}")
         if not (isinstance(self.recheck_steps, int) and self.recheck_steps >= 1):
             raise ValueError(f"cover.recheck_steps must be an integer >= 1, got {self.recheck_steps!r}")
+        for name in ("refly_share", "claim_plans"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"cover.{name} must be true or false, got {getattr(self, name)!r}")
         if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"cover.margin must be a finite number >= 0, got {self.margin!r}")
         return self
@@ -188,8 +192,6 @@ class CoverPlanner:
             q.pop(0)
         if not q or q[0][1] != state:
             q.clear()
-            q.append((None, state, self.follower.index))
-            q.pop()
             s, idx = state, self.follower.index
         else:
             s, idx = self._queue_end
@@ -204,8 +206,10 @@ class CoverPlanner:
     # --- deciding ------------------------------------------------------------------
     def _decide(self, state, neighbour_plans, done):
         """Fly a pass once on it; while approaching, keep a lane of the share, and
-        another pass while it keeps half of the value it was chosen for. What the lower-id neighbours will see along their plans (rolled
-        out as eq. 24 does, then straight on if they end on a pass) is not counted."""
+        another pass while it keeps half of the value it was chosen for. With
+        ``claim_plans``, what the lower-id neighbours will see along their plans
+        (rolled out as eq. 24 does, then straight on if they end on a pass) is not
+        counted."""
         masks = self._grid().copy()
         if self.params.claim_plans:
             for start, inputs in neighbour_plans:
