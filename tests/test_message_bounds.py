@@ -39,8 +39,8 @@ def assert_plain_one_line(exc):
 
 
 def test_margin_is_the_seeker_reach_plus_the_longest_plan_flight():
-    assert M == pytest.approx(reach(S, 110.0) + 6 * 0.5 * 16.6)
-    assert 170 < M < 180
+    assert M == pytest.approx(reach(S, 110.0) + B.max_inputs * 0.5 * 16.6)
+    assert 650 < M < 660                       # 125.1 m of reach + 64 inputs of 8.3 m
 
 
 @settings(max_examples=300)
@@ -134,9 +134,9 @@ def test_junk_inputs_are_rejected_or_in_bounds(inputs):
 
 
 def test_too_many_inputs_are_rejected_before_reading_them():
-    with pytest.raises(OutOfBounds, match="7 inputs exceed 6"):
-        check_inputs([0.0] * 7, B, D)
-    with pytest.raises(OutOfBounds, match="1000000 inputs exceed 6"):
+    with pytest.raises(OutOfBounds, match="65 inputs exceed 64"):
+        check_inputs([0.0] * 65, B, D)
+    with pytest.raises(OutOfBounds, match="1000000 inputs exceed 64"):
         check_inputs(range(10**6), B, D)
 
 

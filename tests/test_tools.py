@@ -28,13 +28,14 @@ def test_recorded_sets_pass_the_independent_check_and_tampering_fails(tmp_path):
     assert bad.returncode == 1 and f"target {j}: listed target outside its set" in bad.stdout
 
 
-def test_compare_runs_both_planners_on_the_same_seeds(tmp_path):
+def test_compare_runs_every_planner_on_the_same_seeds(tmp_path):
     r = subprocess.run([resolve("uav_search_tools", "compare"), "--seeds", "1", "2", "--duration", "10",
                         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     rows = json.loads((tmp_path / "checkpoints.json").read_text())
-    assert sorted((x["planner"], x["seed"]) for x in rows) == [("lawnmower", 1), ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
-    assert "mpc" in r.stdout and "lawnmower" in r.stdout
+    assert sorted((x["planner"], x["seed"]) for x in rows) == [("cover", 1), ("cover", 2), ("lawnmower", 1),
+                                                               ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
+    assert "mpc" in r.stdout and "lawnmower" in r.stdout and "cover" in r.stdout and "certified 0/2" in r.stdout
     for x in rows:
         assert x["summary"]["invariant_violations"] == 0 and x["unexplored_area"]["0"] == 90000.0
 
@@ -46,3 +47,33 @@ def test_same_seed_same_mission():
     assert a == b
     c, _, _ = run(paper_scenario(10), MissionParams(duration=15.0))
     assert c != a
+
+
+def test_watch_marks_a_violated_row_red():
+    from uav_search_tools.watch_node import RED, render
+    rows = [{"uav": 1, "step": 3, "area_per_cone": [1000.0] * 8, "targets": [1], "neighbours": [2], "violations": 0},
+            {"uav": 2, "step": 3, "area_per_cone": [1000.0] * 8, "targets": [], "neighbours": [1], "violations": 2}]
+    plain = render(rows).splitlines()
+    assert "VIOLATED" not in plain[1] and plain[2].endswith("VIOLATED")
+    assert render(rows, colour=True).splitlines()[2].startswith(RED)
+
+
+def test_progress_line_and_human_summary():
+    import io
+    from uav_search_tools.progress import MissionProgress, human_summary
+    out = io.StringIO()
+    p = MissionProgress(10, 0.5, stream=out, enabled=True, min_interval=0.0)
+    for k in range(10):
+        p.update({"step": k, "unexplored_area": 9000.0 - k, "targets_detected": k, "invariant_violations": 0})
+    p.close()
+    last = out.getvalue().split("\r")[-1]
+    assert "t    5.0/5 s" in last and "area left     8991 m^2" in last and "targets 9" in last
+    quiet = io.StringIO()
+    MissionProgress(10, 0.5, stream=quiet).update({"step": 0, "unexplored_area": 1.0, "targets_detected": 0,
+                                                    "invariant_violations": 0})
+    assert quiet.getvalue() == ""                       # not a terminal: silent
+    text = human_summary({"status": "completed", "failed": True, "steps": 10, "simulated_time": 5.0,
+                          "targets_detected": 3, "targets": 10, "time_all_detected": None,
+                          "unexplored_area_end": 812.4, "invariant_violations": 2, "real_time_factor": 12.3},
+                         "results/x")
+    assert "mission completed (FAILED)" in text and "invariant violations: 2" in text and "812 m^2" in text

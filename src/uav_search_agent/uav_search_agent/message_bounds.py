@@ -35,7 +35,7 @@ class MessageBounds:
     max_targets: int = 64                 # targets listed in one estimate or observation (>= scenario.target_count)
     max_target_id: int = 1000             # target ids are 1..max_target_id (scenario ids are 1..target_count <= 1000)
     max_set_vertices: int = 20000         # vertices of one PolygonSet, all members and rings
-    max_inputs: int = 6                   # inputs in one plan: the longest horizon h (mpc.horizon <= 6)
+    max_inputs: int = 64                  # inputs in one plan: the cover planner shares 64, the SM-MPC h <= 6
     max_step: int = 10**7                 # step numbers are 0..max_step (10^7 steps of 0.5 s: 58 days)
     altitude: float = 100.0               # the scenario's flight altitude, m
     altitude_tolerance: float = 10.0      # |z - altitude| allowed, m

@@ -26,7 +26,7 @@
       max_targets: 64
       max_target_id: 1000
       max_set_vertices: 20000
-      max_inputs: 6
+      max_inputs: 64
       max_step: 10000000
       altitude: 100.0
       altitude_tolerance: 10.0
@@ -59,7 +59,7 @@
       max_draws: 100000
     world: {comm_range: 200.0, comm_blocked_by_obstacles: false}
     link: {loss: 0.0, max_delay: 0, duplication: 0.0, reorder: true, seed: 0}
-    # Every agent node (/uav<i>/agent); uav_id, fleet and planner are set per process.
+    # Every agent node (/uav<i>/agent); uav_id, fleet and planner (mpc, lawnmower or cover) are set per process.
     mpc:
       horizon: 2
       input_levels: [-1.0, -0.5, 0.0, 0.5, 1.0]
@@ -68,7 +68,21 @@
       lam: 100.0
       cell: 2.5
       heading_bins: 720
-    lawnmower: {lane_spacing: 60.0, capture_radius: 25.0, heading_gain: 1.0, rate_gain: 2.0}
+    lawnmower: {margin: 2.0, turn_radius: 60.0, lead_in: 30.0, lookahead: 40.0, rate_gain: 2.0}
+    cover:
+      cell: 5.0
+      turn_radius: 60.0
+      lead_in: 30.0
+      lookahead: 40.0
+      rate_gain: 2.0
+      recheck_steps: 10
+      refly_share: true
+      claim_plans: false
+      end_margin: 10.0
+      lookahead_candidates: 12
+      plan_steps: 64
+      margin: 2.0
+      straight_tolerance: 0.02
     planner: mpc
     uav_id: 1
     fleet: [1, 2, 3, 4]

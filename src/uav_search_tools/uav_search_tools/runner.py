@@ -26,8 +26,9 @@ from uav_search_world.world import World, WorldParams
 @dataclass(frozen=True)
 class MissionParams:
     duration: float = 600.0                 # s
-    planner: str = "mpc"                    # "mpc" or "lawnmower"
+    planner: str = "mpc"                    # agent.PLANNERS: "mpc", "lawnmower" or "cover"
     check_invariant: bool = True
+    stop_when_certified: bool = False       # end the mission at the first certified step (truth.py)
     agent: AgentParams = field(default_factory=AgentParams)
     world: WorldParams = field(default_factory=WorldParams)
     link: LinkFaultParams = field(default_factory=LinkFaultParams)
@@ -119,6 +120,8 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
                 writer.sets(mission.sets_record(records[-1]["step"]))
             if progress:
                 progress(records[-1], mission.steps)
+            if params.stop_when_certified and records[-1]["certified"]:
+                break
         status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"

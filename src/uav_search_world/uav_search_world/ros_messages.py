@@ -65,7 +65,7 @@ def observation_msg(obs, neighbours, footprint, noise_bound, stamp=None):
 METRIC_FIELDS = {"time": float, "unexplored_area": float, "unexplored_area_per_cone": list,
                  "unexplored_area_low_cones": float, "unexplored_area_high_cones": float,
                  "target_set_area": float, "uncertainty": float, "targets_detected": int,
-                 "invariant_violations": int}
+                 "invariant_violations": int, "unexplored_area_max": float, "certified": bool}
 
 
 def metrics_msg(rec, stamp=None):
