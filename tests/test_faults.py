@@ -52,3 +52,11 @@ def test_launcher_with_loss_and_delay_keeps_the_guarantee(tmp_path):
     assert faults["lost"] > 0 and faults["delivered"] > 0
     late = sum(a["late_fused"] for a in summary["agents"].values())
     assert late > 0                                         # delayed estimates were fused when they came
+
+
+def test_montecarlo_names_lossy_variants():
+    from uav_search_tools.montecarlo import label, mission_params
+    p = mission_params("mpc+loss0.3", 10.0, seed=5)
+    assert p.planner == "mpc" and p.link.loss == 0.3 and p.link.seed == 5 and p.duration == 10.0
+    assert mission_params("mpc-alpha1-0.05+loss0.1", 10.0).agent.mpc.alpha1 == 0.05
+    assert label("cover+loss0.1") == "cover, 10% loss"

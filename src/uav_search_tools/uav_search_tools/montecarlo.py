@@ -27,16 +27,24 @@ from dataclasses import replace
 
 from uav_search_agent.agent import PLANNERS, AgentParams
 
+from uav_search_world.link_faults import LinkFaultParams
+
 from .mission_data import read_jsonl
 from .runner import MissionParams, paper_scenario, run
 
 MAP_STEP = 191                                   # the paper's Fig. 4
 ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
+LOSS = "+loss"                                   # suffix of the lossy-relay variants
 LABELS = {"mpc": "SM-MPC", "lawnmower": "lawnmower", "cover": "cover"}
 
 
-def mission_params(name, duration):
-    """MissionParams of a planner name: an agent.PLANNERS entry or mpc-alpha1-<A>."""
+def mission_params(name, duration, seed=0):
+    """MissionParams of a planner name: an agent.PLANNERS entry or mpc-alpha1-<A>,
+    optionally with relay faults: <name>+loss<L> (loss probability L on every
+    link between UAVs, seeded with the run's seed)."""
+    if LOSS in name:
+        base, loss = name.split(LOSS)
+        return replace(mission_params(base, duration), link=LinkFaultParams(loss=float(loss), seed=seed))
     if name.startswith(ALPHA1):
         a = AgentParams()
         agent = replace(a, mpc=replace(a.mpc, alpha1=float(name[len(ALPHA1):])))
@@ -47,6 +55,9 @@ def mission_params(name, duration):
 
 
 def label(name):
+    if LOSS in name:
+        base, loss = name.split(LOSS)
+        return f"{label(base)}, {float(loss):.0%} loss"
     return LABELS.get(name, f"SM-MPC, alpha1 = {name[len(ALPHA1):]}" if name.startswith(ALPHA1) else name)
 
 
@@ -59,7 +70,7 @@ def one_run(out, planner, seed, duration, sets_steps):
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
-    _, summary, _ = run(paper_scenario(seed), mission_params(planner, duration), tmp,
+    _, summary, _ = run(paper_scenario(seed), mission_params(planner, duration, seed), tmp,
                         record_sets=bool(sets_steps), sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
@@ -185,6 +196,8 @@ def parse_args(argv):
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS), help=f"any of {PLANNERS}")
     ap.add_argument("--mpc-alpha1", type=float, nargs="+", default=[], metavar="A",
                     help=f"also run the SM-MPC with alpha1 = A (named {ALPHA1}A)")
+    ap.add_argument("--link-loss", type=float, nargs="+", default=[], metavar="L",
+                    help="also run every planner with this loss probability on the relay (<planner>+loss<L>)")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--out", default=os.path.join("results", "montecarlo"))
     args = ap.parse_args(argv)
@@ -195,7 +208,10 @@ def parse_args(argv):
         ap.error(f"--planners: unknown {bad}, choose from {PLANNERS}")
     if not all(math.isfinite(a) for a in args.mpc_alpha1):
         ap.error("--mpc-alpha1 values must be finite")
+    if not all(0 <= x < 1 for x in args.link_loss):
+        ap.error("--link-loss values must lie in [0, 1)")
     args.planners = list(dict.fromkeys(args.planners + [f"{ALPHA1}{a:g}" for a in args.mpc_alpha1]))
+    args.planners += [f"{p}{LOSS}{x:g}" for x in args.link_loss for p in list(args.planners)]
     return args
 
 
