@@ -37,8 +37,10 @@ def test_time_to_certify_on_a_hand_made_mission():
     assert s["certify_threshold_m2"] == pytest.approx(90.0)
     assert (s["time_to_certify"], s["time_to_certify_exact"]) == (1.5, 2.5)
     assert s["unexplored_area_at"] == {"150": 0.0, "300": 0.0, "600": 0.0}     # ended certified: the last value
-    assert area_at(recs[:3], 150.0) is None                                     # ended early, not certified
-    assert area_at(records([1.0] * 400, [7.0] * 300 + [3.0] * 100), 150.0) == 3.0
+    assert area_at(recs[:3], 150.0, 0.5) is None                                # ended early, not certified
+    long = records([500.0] * 1200, [7.0] * 300 + [3.0] * 899 + [2.0])           # 0 .. 599.5 s, not certified
+    assert area_at(long, 150.0, 0.5) == 3.0 and area_at(long, 600.0, 0.5) == 2.0  # 600 s: after the last step
+    assert area_at(long[:1199], 600.0, 0.5) is None
 
 
 def test_step_metrics_carry_the_max_over_uavs_and_the_certificate():

@@ -101,13 +101,16 @@ def time_to_certify(records, threshold):
     return first(threshold), first(0.0)
 
 
-def area_at(records, t):
-    """Mean phi(Xbar) at time t; None if the mission ended before, unless it ended
-    certified: then the last value, an upper bound (the sets only shrink)."""
+def area_at(records, t, period):
+    """Mean phi(Xbar) at time t: of the record at t, or of the last record if the mission
+    lasted until t (records at 0 .. D - T for a mission of D s); None if it ended before,
+    unless it ended certified: then the last value, an upper bound (the sets only shrink)."""
     for r in records:
         if r["time"] >= t - 1e-9:
             return r["unexplored_area"]
-    return records[-1]["unexplored_area"] if records and records[-1].get("certified") else None
+    if records and (records[-1]["time"] + period >= t - 1e-9 or records[-1].get("certified")):
+        return records[-1]["unexplored_area"]
+    return None
 
 
 def summarize(records, scenario, wall, period):
@@ -132,7 +135,7 @@ def summarize(records, scenario, wall, period):
         "certify_threshold_m2": threshold,
         "time_to_certify": certify,
         "time_to_certify_exact": certify_exact,
-        "unexplored_area_at": {f"{t:g}": area_at(records, t) for t in CHECKPOINTS},
+        "unexplored_area_at": {f"{t:g}": area_at(records, t, period) for t in CHECKPOINTS},
         "unexplored_area_end": records[-1]["unexplored_area"] if records else None,
         "invariant_violations": sum(r["invariant_violations"] for r in records),
         "compute_time": wall,
