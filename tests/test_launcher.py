@@ -142,12 +142,13 @@ def test_without_restart_a_crashed_node_stops_the_mission_and_keeps_the_results(
     _interrupted_results(tmp_path / "crash")
 
 
-def test_a_killed_launcher_takes_its_nodes_along(tmp_path):
+def test_a_killed_launcher_takes_its_nodes_along_and_the_world_keeps_the_results(tmp_path):
     p = _start(tmp_path / "orphans", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     kids = _children_once_up(tmp_path / "orphans", p)
     p.kill()                                   # SIGKILL: the launcher cannot clean up itself
     p.wait()
-    _wait_gone(kids)
+    _wait_gone(kids)                           # they got SIGTERM from the kernel (PR_SET_PDEATHSIG)
+    _interrupted_results(tmp_path / "orphans")
 
 
 def _wait_for_step(out, step, p, timeout=120):
