@@ -86,7 +86,8 @@ class AgentNode(Node):
         self.pub_summary = self.create_publisher(EstimateSummary, prefix + "estimate_summary", STEP)
         self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", STEP)
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
-                                    (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
+                                    (SharedEstimate, prefix + "inbox/estimate",
+                                     lambda raw, info: self.on_estimate(raw, info), STEP),    # with the DDS info
                                     (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
                                     (MissionState, "/world/mission", self.on_mission, latched())):
             self.create_subscription(cls, topic, cb, qos, raw=True)
