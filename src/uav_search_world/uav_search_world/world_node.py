@@ -249,10 +249,10 @@ class WorldNode(Node):
         """Relay UAV i's signed estimate to its neighbours (eq. 6), late ones too (fusing an
         older estimate is sound); the receivers check the content themselves, the
         world decodes it for the metrics off the critical path."""
-        self.stats.estimate_bytes.append(len(raw))
         m = self._verified(raw, SharedEstimate, "estimate", i)
         if m is None or not self._accepted("estimate", i, m, m.sender_id, old_ok=True):
             return
+        self.stats.estimate_bytes.append(len(raw))          # what the relay carried, not what it refused
         self.forward("estimate", i, raw, info)
         if m.step < self.world.step_index:
             return
