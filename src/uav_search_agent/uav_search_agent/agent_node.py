@@ -189,8 +189,9 @@ class AgentNode(Node):
             raise MessageError(f"{kind} from this UAV's own id {sender}")
         if sender not in self.node_params.fleet:
             raise MessageError(f"{kind} from UAV {sender}, not in the fleet")
-        current = self.step if self.step is not None else (
-            int(self.held_observation.step) if self.held_observation is not None else 0)
+        if self.step is None and self.held_observation is None:
+            return                          # not started (or restarted): which step is current is not known yet
+        current = self.step if self.step is not None else int(self.held_observation.step)
         if step > current + 1:
             raise MessageError(f"{kind} for step {step}, a future step (current step is {current})")
 
