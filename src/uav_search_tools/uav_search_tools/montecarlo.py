@@ -30,6 +30,7 @@ from uav_search_agent.agent import PLANNERS, AgentParams
 from uav_search_world.link_faults import LinkFaultParams
 
 from .mission_data import read_jsonl
+from .progress import hms
 from .runner import MissionParams, paper_scenario, run
 
 MAP_STEP = 191                                   # the paper's Fig. 4
@@ -99,17 +100,12 @@ class Progress:
         elapsed = time.monotonic() - self.t0
         eta = elapsed / self.new * (self.total - self.done)
         bar = "#" * round(30 * self.done / self.total)
-        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} runs  elapsed {_hms(elapsed)}  "
-                          f"ETA {_hms(eta)}  {label:<22}")
+        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} runs  elapsed {hms(elapsed)}  "
+                          f"ETA {hms(eta)}  {label:<22}")
         self.stream.flush()
 
     def close(self):
         self.stream.write("\n")
-
-
-def _hms(s):
-    s = int(round(s))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
 
 
 def _stats(values):
