@@ -47,7 +47,7 @@ class CoverParams:
     claim_plans: bool = False         # discount what lower-id neighbours' plans will see (see docs)
     end_margin: float = 10.0          # m added at both ends of a pass (raster rounding)
     lookahead_candidates: int = 12    # passes ranked with their best successor
-    plan_steps: int = 64              # inputs in the shared plan (<= 64, msg_conversions.MAX_INPUTS)
+    plan_steps: int = 64              # inputs in the shared plan (<= bounds.max_inputs, 64)
     margin: float = 2.0               # m, the lanes' tracking margin (as lawnmower.margin)
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
 

@@ -150,25 +150,26 @@ def check_input(u, bounds, dynamics, name="input"):
     return _within(name, u, dynamics.input_bound + bounds.tolerance, " rad/s^2")
 
 
+def _capped_len(name, items, top, counted):
+    """len(items), at most ``top``: checked before any item is read."""
+    try:
+        n = len(items)
+    except TypeError:
+        raise OutOfBounds(f"{name} must be a sequence, got {_fmt(items)}") from None
+    if n > top:
+        raise OutOfBounds(f"{n} {counted} exceed {top}")
+    return n
+
+
 def check_inputs(inputs, bounds, dynamics):
     """A plan's input sequence u_{k..k+h-1} as a tuple of floats: at most max_inputs, each bounded."""
-    try:
-        n = len(inputs)
-    except TypeError:
-        raise OutOfBounds(f"inputs must be a sequence, got {_fmt(inputs)}") from None
-    if n > bounds.max_inputs:
-        raise OutOfBounds(f"{n} inputs exceed {bounds.max_inputs}")
+    _capped_len("inputs", inputs, bounds.max_inputs, "inputs")
     return tuple(check_input(u, bounds, dynamics, f"input {k}") for k, u in enumerate(inputs))
 
 
 def check_target_ids(ids, bounds):
     """Target ids as a list of ints: at most max_targets, each in [1, max_target_id], no repeats."""
-    try:
-        n = len(ids)
-    except TypeError:
-        raise OutOfBounds(f"target ids must be a sequence, got {_fmt(ids)}") from None
-    if n > bounds.max_targets:
-        raise OutOfBounds(f"{n} targets exceed {bounds.max_targets}")
+    _capped_len("target ids", ids, bounds.max_targets, "targets")
     out = [_count("target id", j, bounds.max_target_id, lo=1) for j in ids]
     if len(set(out)) != len(out):
         raise OutOfBounds(f"target {next(j for j in out if out.count(j) > 1)} listed twice")

@@ -16,9 +16,7 @@ from .polygons import plain, summary, summary_of
 from .ros_codec import MessageError, polygon_set_msg, tiled_set_msg
 from .tiles import TiledSets
 
-MAX_TARGETS = 256
-MAX_CONES = 64
-MAX_INPUTS = 64
+MAX_TARGETS = 256          # a hard cap where no bounds are given (the world's metrics)
 
 
 def _finite(*values):
@@ -36,15 +34,9 @@ def state_msg(uav_id, step, s, stamp=None):
     return m
 
 
-def state_from_msg(m, limits=None):
-    """UavState of a message; with ``limits`` (a Limits) inside the flight envelope."""
-    vals = (m.position.x, m.position.y, m.position.z, m.flight_path_angle, m.heading, m.yaw_rate,
-            m.yaw_rate_derivative)
-    if limits is not None:
-        return UavState(*_bounded(check_state, dict(zip(STATE_FIELDS, vals)), limits.bounds, limits.dynamics))
-    if not _finite(*vals):
-        raise MessageError("state rejected: non-finite number")
-    return UavState(*vals)
+def state_from_msg(m, limits):
+    """UavState of a message, inside the flight envelope of ``limits`` (a Limits)."""
+    return UavState(*_bounded(check_state, _state_fields(m), limits.bounds, limits.dynamics))
 
 
 class Limits:
@@ -71,21 +63,15 @@ def plan_msg(uav_id, step, start, inputs, stamp=None):
     return m
 
 
-def plan_from_msg(m, limits=None):
-    """(start state, inputs) of a PlannedInputs; with ``limits``, the start state
-    within reach of the region and in the envelope, the inputs bounded."""
-    if limits is not None:
-        lim = limits
-        start = _bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
-        inputs = _bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
-        if not inputs:
-            raise MessageError("plan rejected: no inputs")
-        return UavState(*start), inputs
-    if len(m.inputs) > MAX_INPUTS:
-        raise MessageError(f"plan rejected: {len(m.inputs)} inputs exceed {MAX_INPUTS}")
-    if not _finite(*m.inputs):
-        raise MessageError("plan rejected: non-finite input")
-    return state_from_msg(m.start_state), tuple(float(u) for u in m.inputs)
+def plan_from_msg(m, limits):
+    """(start state, inputs) of a PlannedInputs: the start state within reach of
+    the region and in the envelope of ``limits``, the inputs bounded."""
+    lim = limits
+    start = _bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
+    inputs = _bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
+    if not inputs:
+        raise MessageError("plan rejected: no inputs")
+    return UavState(*start), inputs
 
 
 def _state_fields(m):
