@@ -36,12 +36,13 @@ def test_multiprocess_run_equals_the_in_process_runner(tmp_path):
     assert summary["status"] == "completed" and summary["failed"] is False
     assert "mission completed (ok)" in r.stdout and "invariant violations: 0" in r.stdout       # the human summary
     assert (out / "map.png").exists() and (out / "curves.png").exists()
-    for name, agent in summary["agents"].items():   # delivery measured at the receiver: relay's publish to fused
-        lat = agent["delivery_latency_ms"]
-        assert 0 < lat["median"] <= lat["p99"] and lat["count"] > 0 and agent["late_fused"] == 0, (name, agent)
+    for name, agent in summary["agents"].items():   # each agent's step, from its observation on
+        ph = agent["step_phases_ms"]
+        assert ph["estimate_out"]["count"] == ph["planned"]["count"] == 24 and agent["late_fused"] == 0, (name, agent)
+        assert 0 < ph["estimate_out"]["median"] <= ph["fused"]["median"] <= ph["planned"]["median"], (name, ph)
     for kind in ("estimate", "plan"):      # the benchmark's relay figures are measured
-        lat = summary["relay_latency_ms"][kind]
-        assert 0 < lat["first_hop_median"] <= lat["median"] <= lat["p99"], lat
+        held = summary["relay_hold_ms"][kind]
+        assert 0 < held["median"] <= held["p99"] and held["count"] > 0, held
     for log in out.glob("*.log"):          # no timeouts, no rejections: every message on time
         assert "WARN" not in log.read_text(), log.read_text()
 

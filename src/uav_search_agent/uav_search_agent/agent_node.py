@@ -73,7 +73,8 @@ class AgentNode(Node):
         self.rejections = RejectionLog(self.get_logger().warning)
         self.union_cache = {}
         self.waits_timed_out = 0          # steps planned after wait_timeout without every neighbour's input
-        self.late_fused, self.delivery_ms = 0, []
+        self.late_fused = 0
+        self.phases = {"estimate_out": [], "fused": [], "planned": []}   # ms after the observation arrived
         self.step = None
         self.mission = None               # the world's MissionState, once verified and checked
         self.done, self.exit_code = False, 0
@@ -87,7 +88,7 @@ class AgentNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, prefix + "markers", STEP)
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
                                     (SharedEstimate, prefix + "inbox/estimate",
-                                     lambda raw, info: self.on_estimate(raw, info), STEP),    # with the DDS info
+                                     self.on_estimate, STEP),
                                     (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
                                     (MissionState, "/world/mission", self.on_mission, latched())):
             self.create_subscription(cls, topic, cb, qos, raw=True)
@@ -175,12 +176,14 @@ class AgentNode(Node):
         early_e = {(k, s): e for (k, s), e in self.estimates.items() if k == msg.step}
         early_p = {(k, s): p for (k, s), p in self.plans.items() if k == msg.step and s in neighbours}
         self._reset_step_state()
+        self.t_observed = time.monotonic()
         self.step, self.neighbours, self.stamp = int(msg.step), neighbours, msg.header.stamp
         self.last_observation = msg
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
         self._publish_signed(self.pub_estimate, estimate_msg(self.uav_id, self.step, self.agent.estimate(),
                                                              msg.header.stamp, self.encoder), "estimate")
+        self.mark("estimate_out")
         self.deadline = time.monotonic() + self.step_timeout()
         self.progress()
 
@@ -195,7 +198,7 @@ class AgentNode(Node):
         if step > current + 1:
             raise MessageError(f"{kind} for step {step}, a future step (current step is {current})")
 
-    def on_estimate(self, raw, info=None):
+    def on_estimate(self, raw):
         msg = self._verified(raw, SharedEstimate, "estimate", lambda m: m.sender_id)
         if msg is None:
             return
@@ -207,8 +210,6 @@ class AgentNode(Node):
                                     self.agent.params.estimator.simplify_tolerance, self.bounds)
         except MessageError as exc:
             return self.reject("estimate", str(exc), int(msg.sender_id))
-        if info:
-            self.delivery_ms.append((time.time_ns() - info["source_timestamp"]) / 1e6)
         if self.step is not None and (step < self.step or (step == self.step and self.fused)):
             self.agent.fuse(est)            # late, or from a UAV this step did not wait for: still sound
             self.late_fused += 1
@@ -253,6 +254,7 @@ class AgentNode(Node):
             for (_, n), est in sorted(self.estimates.items()):
                 self.agent.fuse(est)
             self.fused = True
+            self.mark("fused")
         lower = [n for n in self.neighbours if n < self.uav_id]
         missing = [n for n in lower if (k, n) not in self.plans]
         if missing and not timed_out:
@@ -265,9 +267,13 @@ class AgentNode(Node):
         self._publish_signed(self.pub_plan, plan_msg(self.uav_id, k, self.agent.state, seq, self.stamp), "plan")
         self._publish_signed(self.pub_control, control_msg(self.uav_id, k, seq[0], self.stamp), "control")
         self.planned = True
+        self.mark("planned")
         self.publish_readable()
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
         self.plans = {key: v for key, v in self.plans.items() if key[0] > k}
+
+    def mark(self, phase):
+        self.phases[phase].append(1e3 * (time.monotonic() - self.t_observed))
 
     def publish_readable(self):
         """The summary and the RViz markers of this UAV's sets after fusion,
@@ -283,7 +289,7 @@ class AgentNode(Node):
     # --- the end ---------------------------------------------------------------------
     def stats(self):
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
-                "waits_timed_out": self.waits_timed_out, "delivery_latency_ms": figures_ms(self.delivery_ms),
+                "waits_timed_out": self.waits_timed_out, "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
                 "rejections": self.rejections.summary()}
 
     def before_exit(self):

@@ -10,14 +10,19 @@
   ``exit_code`` (the world: 1 if the mission failed; an agent: 2 if the
   world's UAV model disagrees with its own).
 The executor is built before the node, so a signal that arrives once the node
-is on the graph never meets a half-built executor.
+is on the graph never meets a half-built executor. It is rclpy's EventsExecutor
+(C++ event queue): a lockstep mission spends about a quarter less CPU than with
+the SingleThreadedExecutor, which rebuilds its wait set in Python on every
+callback. Its Jazzy version cannot hand a callback the message info, so no
+callback asks for it.
 """
 import signal
 import sys
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -39,7 +44,7 @@ def run(factory, package, args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     try:
-        executor = SingleThreadedExecutor()
+        executor = EventsExecutor()
         try:
             node = factory()
         except (ValueError, ParameterException) as exc:

@@ -56,7 +56,7 @@ def bench_launcher(seed, duration, mode, out):
             "mission_wall_s": round(s["compute_time"], 2), "real_time_factor": round(s["real_time_factor"], 2),
             "controls_missed_per_1000_steps": round(1000 * s["missed_controls"] / (steps * 4), 2),
             "step_timing_ms_median": s["step_timing_ms_median"], "estimate_bytes": s["estimate_bytes"],
-            "relay_latency_ms": s["relay_latency_ms"],
+            "relay_hold_ms": s["relay_hold_ms"],
             "invariant_violations": s["invariant_violations"], "rejections": s["rejections"]}
 
 

@@ -141,7 +141,7 @@ def _start_recorder(group, args, out, fleet, params_file):
 
 
 def _agent_stats(out):
-    """What each agent measured (delivery latency, late fusions, its rejections)."""
+    """What each agent measured (its step phases, late fusions, its rejections)."""
     stats = {}
     for name in sorted(os.listdir(out)):
         if name.endswith(".stats.json"):

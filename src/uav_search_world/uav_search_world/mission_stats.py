@@ -1,10 +1,11 @@
 """What the world measures of the distributed system, ROS-free: when each event
-of a step happened, the sizes of the estimates it relayed, and the relay's
-latency. ``figures`` gives them as the summary's medians and percentiles.
+of a step happened, the sizes of the estimates it relayed, and how long the
+relay held a message (from its callback to the copies handed to DDS).
+``figures`` gives them as the summary's medians and percentiles.
 """
 import time
 
-from uav_search_agent.percentiles import median as _median, p99 as _p99
+from uav_search_agent.percentiles import figures_ms, median as _median
 
 
 class MissionStats:
@@ -12,7 +13,7 @@ class MissionStats:
         self.clock = clock
         self.phases, self.phase, self.t_step = [], {}, None
         self.estimate_bytes = []
-        self.relay_latency = {}            # kind -> [(total ms, first hop ms)]
+        self.relay_hold = {}               # kind -> [ms from the callback to the copies handed to DDS]
 
     def step_began(self):
         if self.t_step is not None:
@@ -24,21 +25,20 @@ class MissionStats:
         if self.t_step is not None:
             self.phase.setdefault(name, self.clock() - self.t_step)
 
-    def relayed(self, kind, source_ns, received_ns, now_ns):
-        """Relay latency from the sender's publish (DDS source timestamp) to the
-        copies handed to DDS for every receiver, and the first hop alone."""
-        self.relay_latency.setdefault(kind, []).append(((now_ns - source_ns) / 1e6, (received_ns - source_ns) / 1e6))
+    def relayed(self, kind, t_received):
+        """One message relayed: the time it was held, from ``t_received`` (the
+        clock at its callback: signature and bounds checked) to now (its copies
+        for every receiver in range handed to DDS)."""
+        self.relay_hold.setdefault(kind, []).append(1e3 * (self.clock() - t_received))
 
     def figures(self, simulated_time, uav_count):
-        out = {"step_timing_ms_median": self._phase_medians(), "estimate_bytes": {}, "relay_latency_ms": {}}
+        out = {"step_timing_ms_median": self._phase_medians(), "estimate_bytes": {}, "relay_hold_ms": {}}
         if self.estimate_bytes:
             b = self.estimate_bytes
             out["estimate_bytes"] = {"median": _median(b), "max": max(b), "per_uav_per_second": round(
                 sum(b) / max(1, uav_count) / max(1e-9, simulated_time), 1)}
-        for kind, samples in sorted(self.relay_latency.items()):
-            total, hop = zip(*samples)
-            out["relay_latency_ms"][kind] = {"median": round(_median(total), 3), "p99": round(_p99(total), 3),
-                                             "first_hop_median": round(_median(hop), 3)}
+        for kind, held in sorted(self.relay_hold.items()):
+            out["relay_hold_ms"][kind] = figures_ms(held)
         return out
 
     def _phase_medians(self):

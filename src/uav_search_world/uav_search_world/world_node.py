@@ -100,9 +100,9 @@ class WorldNode(Node):
                                      raw=True)
             # the relay takes and forwards the serialized bytes: no conversion per receiver
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                     lambda raw, info, i=i: self.on_estimate(i, raw, info), STEP, raw=True)
+                                     lambda raw, i=i: self.on_estimate(i, raw), STEP, raw=True)
             self.create_subscription(PlannedInputs, f"/uav{i}/outbox/plan",
-                                     lambda raw, info, i=i: self.on_plan(i, raw, info), STEP, raw=True)
+                                     lambda raw, i=i: self.on_plan(i, raw), STEP, raw=True)
         self.pub_mission = self.create_publisher(MissionState, "/world/mission", latched())
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", latched(max(1, self.steps)))
         self.pub_graph = self.create_publisher(CommunicationGraph, "/world/communication_graph", STEP)
@@ -235,25 +235,26 @@ class WorldNode(Node):
         if self.p.mode == "lockstep":
             self.tick()
 
-    def forward(self, kind, i, raw, info):
+    def forward(self, kind, i, raw, t_received):
         """Hand UAV i's message to its neighbours in range, through the (faulty) links."""
         self.publish_relayed(self.relay.send(self.world.step_index, kind, i, raw, self.links))
-        if info and receivers(self.links, i):
-            self.stats.relayed(kind, info["source_timestamp"], info["received_timestamp"], time.time_ns())
+        if receivers(self.links, i):
+            self.stats.relayed(kind, t_received)
 
     def publish_relayed(self, copies):
         for r, (kind, raw) in copies:
             (self.pub_inbox_e if kind == "estimate" else self.pub_inbox_p)[r].publish(raw)
 
-    def on_estimate(self, i, raw, info=None):
+    def on_estimate(self, i, raw):
         """Relay UAV i's signed estimate to its neighbours (eq. 6), late ones too (fusing an
         older estimate is sound); the receivers check the content themselves, the
         world decodes it for the metrics off the critical path."""
+        t_received = time.monotonic()
         m = self._verified(raw, SharedEstimate, "estimate", i)
         if m is None or not self._accepted("estimate", i, m, m.sender_id, old_ok=True):
             return
         self.stats.estimate_bytes.append(len(raw))          # what the relay carried, not what it refused
-        self.forward("estimate", i, raw, info)
+        self.forward("estimate", i, raw, t_received)
         if m.step < self.world.step_index:
             return
         self.stats.mark(f"estimate_{i}")
@@ -263,8 +264,9 @@ class WorldNode(Node):
             self.metrics.release()
         self.tick_lockstep()
 
-    def on_plan(self, i, raw, info=None):
+    def on_plan(self, i, raw):
         """Relay UAV i's signed plan to its neighbours at this step, after checking its bounds."""
+        t_received = time.monotonic()
         m = self._verified(raw, PlannedInputs, "plan", i)
         if m is None or not self._accepted("plan", i, m, m.uav_id):
             return
@@ -273,7 +275,7 @@ class WorldNode(Node):
         except MessageError as exc:
             return self.reject("plan", f"UAV {i}: {exc}", i)
         self.stats.mark(f"plan_{i}")
-        self.forward("plan", i, raw, info)
+        self.forward("plan", i, raw, t_received)
         self.loop.arrive("plan", i)
         self.tick_lockstep()
 
