@@ -1,11 +1,12 @@
 """The world's per-step measurement, off the relay's critical path (ROS-free).
 
 The estimates the relay carried at step k are decoded, and the Fig. 5 metrics
-and the invariant on ground truth computed, on one worker thread (FIFO, so
-records stay in step order). Each step is *held* until the estimates of step
-k + 1 are relayed, then released to the worker, so that it does not compete
-with the relay. Every record is written to disk (ResultsWriter) and handed to
-``publish`` as soon as it is computed.
+and the invariant on ground truth computed, by ``measure`` (in the world node:
+a child process, child_process.Child, so that the relay keeps its GIL), fed by
+one thread (FIFO, so records stay in step order). Each step is *held* until
+the estimates of step k + 1 are relayed, then released, so that it does not
+compete with the relay. Every record is written to disk (ResultsWriter) and
+handed to ``publish`` as soon as it is computed.
 """
 from concurrent.futures import ThreadPoolExecutor
 
@@ -13,13 +14,25 @@ from .results import sets_row
 from .truth import step_metrics
 
 
+def measure_step(k, period, decoded, scenario, caches, states, with_sets):
+    """(record, sets row or None) of step k from the decoded estimates {uav: Estimate};
+    (None, None) when none decoded. ``caches``: kept by the caller between steps."""
+    if not decoded:
+        return None, None
+    ids = sorted(decoded)
+    rec = step_metrics(k, period, [decoded[i] for i in ids], ids, scenario.targets, True,
+                       [caches.setdefault(i, {}) for i in ids], states)
+    return rec, sets_row(k, decoded) if with_sets else None
+
+
 class MetricsWorker:
-    def __init__(self, scenario, period, steps, writer, decode, publish, sets_steps=(-1,)):
-        """decode(uav, message) -> Estimate or None (rejected); publish(record)."""
-        self.scenario, self.period, self.steps = scenario, period, steps
-        self.writer, self.decode, self.publish = writer, decode, publish
+    def __init__(self, steps, writer, measure, publish, reject, sets_steps=(-1,)):
+        """measure((k, messages, states, with_sets)) -> (record, sets row, [(uav, reason)]
+        rejected); publish(record); reject(uav, reason)."""
+        self.steps, self.writer, self.measure = steps, writer, measure
+        self.publish, self.reject = publish, reject
         self.sets_steps = tuple(sets_steps)
-        self.records, self.caches, self.errors = [], {}, []
+        self.records, self.errors = [], []
         self._pool = ThreadPoolExecutor(max_workers=1)
         self._held, self._futures = None, []
 
@@ -42,14 +55,14 @@ class MetricsWorker:
         return self.records
 
     def _measure(self, k, messages, states):
-        decoded = {i: e for i, e in ((i, self.decode(i, m)) for i, m in sorted(messages.items())) if e is not None}
-        if not decoded:
+        with_sets = k in self.sets_steps or (-1 in self.sets_steps and k == self.steps - 1)
+        rec, row, rejected = self.measure((k, messages, states, with_sets))
+        for i, reason in rejected:
+            self.reject(i, reason)
+        if rec is None:
             return
-        ids = sorted(decoded)
-        rec = step_metrics(k, self.period, [decoded[i] for i in ids], ids, self.scenario.targets, True,
-                           [self.caches.setdefault(i, {}) for i in ids], states)
         self.records.append(rec)
         self.writer.record(rec)
-        if k in self.sets_steps or (-1 in self.sets_steps and k == self.steps - 1):
-            self.writer.sets(sets_row(k, decoded))
+        if row is not None:
+            self.writer.sets(row)
         self.publish(rec)

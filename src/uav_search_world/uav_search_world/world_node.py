@@ -1,6 +1,6 @@
 """ROS 2 node of the world: a thin adapter around the ROS-free World (dynamics,
 detections, eq. 6), StepLoop (when a step ends), MetricsWorker (Fig. 5 and the
-invariant), ResultsWriter and MissionStats. Topics: docs/messages.md.
+invariant, computed in a child process), ResultsWriter and MissionStats. Topics: docs/messages.md.
   pub /uav<i>/observation, /uav<i>/inbox/{estimate,plan}   to UAV i only, in range
   sub /uav<i>/control, /uav<i>/outbox/{estimate,plan}
   pub /world/mission (latched), /world/metrics (latched, whole mission), /world/communication_graph,
@@ -21,19 +21,19 @@ from uav_search_agent.message_bounds import MessageBounds
 from uav_search_agent.parameters import uav_model
 from uav_search_agent.params_io import build
 from uav_search_agent.rejections import RejectionLog
-from uav_search_agent.ros_codec import MessageError, SetDecoder
+from uav_search_agent.ros_codec import MessageError
 from uav_search_agent.ros_main import run
-from uav_search_agent.ros_messages import Limits, control_from_msg, estimate_from_msg, plan_from_msg
+from uav_search_agent.ros_messages import Limits, control_from_msg, plan_from_msg
 from uav_search_agent.ros_params import declare_all
 from uav_search_agent.ros_qos import STEP, latched
 from uav_search_agent.ros_signing import signed_bytes_of, verified
 from uav_search_agent.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
 from uav_search_agent.seeker import ConeGeometry, SeekerParams
-from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
 
+from .child_process import Child
 from .link_faults import LinkFaultParams
 from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
@@ -60,16 +60,16 @@ class WorldNode(Node):
         self.period = self.model.dynamics.period
         self.steps = int(round(self.p.duration / self.period))
         self.ids = self.world.uav_ids
-        est = self.model.estimator
-        self.tiling = Tiling(est.region, est.tile_size)
-        self.decoder = SetDecoder(est.region, self.tiling)
-        self.cone_count = len(ConeGeometry().cones)
         self.loop = StepLoop(self.ids, self.p.mode, self.p.control_timeout, self.p.start_timeout, time.monotonic())
         self.writer = ResultsWriter(self.p.output_dir, self.scenario)
         self.stats = MissionStats()
         self.rejections = RejectionLog(self.get_logger().warning)
-        self.metrics = MetricsWorker(self.scenario, self.period, self.steps, self.writer, self._decode,
-                                     self._publish_metrics, self.p.sets_steps)
+        est = self.model.estimator
+        self.metrics_child = Child("uav_search_world.ros_metrics_child", (
+            self.scenario, self.period, est.region, est.tile_size, len(ConeGeometry().cones)))
+        self.metrics = MetricsWorker(self.steps, self.writer, self.metrics_child.call, self._publish_metrics,
+                                     lambda i, reason: self.reject("estimate", f"UAV {i}: {reason}"),
+                                     self.p.sets_steps)
         self.controls, self.estimates, self.links = {}, {}, []
         self.finished = self.done = False
         self.exit_code = 0
@@ -258,7 +258,7 @@ class WorldNode(Node):
         if m.step < self.world.step_index:
             return
         self.stats.mark(f"estimate_{i}")
-        self.estimates[i] = m             # decoded for the metrics once the next step is under way
+        self.estimates[i] = raw           # decoded for the metrics once the next step is under way
         self.loop.arrive("estimate", i)
         if len(self.estimates) == len(self.ids):
             self.metrics.release()
@@ -280,14 +280,6 @@ class WorldNode(Node):
         self.tick_lockstep()
 
     # --- metrics and the end ----------------------------------------------------------
-    def _decode(self, i, m):
-        """UAV i's relayed estimate as an Estimate (metrics thread), None if rejected."""
-        try:
-            return estimate_from_msg(m, self.tiling, self.cone_count, self.decoder)
-        except MessageError as exc:
-            self.reject("estimate", f"UAV {i}: {exc}")
-            return None
-
     def _publish_metrics(self, rec):
         self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))
 
@@ -297,6 +289,7 @@ class WorldNode(Node):
             return
         self.finished = True
         records = self.metrics.close()                 # every step's metrics are in
+        self.metrics_child.close()
         wall = time.monotonic() - (self.t_first_step or self.loop.t_created)
         summary = summarize(records, self.scenario, wall, self.period)
         summary.update({"mode": self.p.mode, "missed_controls": self.loop.missed_controls,
