@@ -36,6 +36,28 @@ def test_create_refuses_to_overwrite_unless_forced(tmp_path, capsys):
     assert read_mission_id(d) != "a" and sorted(load_verifier(d).public_keys) == [0, 1, 2, 3]
 
 
+def test_export_holds_one_private_key_and_every_public_key(tmp_path, capsys):
+    d, e = str(tmp_path / "ks"), str(tmp_path / "uav2")
+    assert main(["create", "--out", d, "--uavs", "3", "--mission-id", "m-1"]) == 0
+    assert main(["export", d, "--id", "2", "--out", e]) == 0
+    assert os.listdir(os.path.join(e, "private")) == ["2.key"]
+    assert stat.S_IMODE(os.stat(os.path.join(e, "private")).st_mode) == 0o700
+    assert stat.S_IMODE(os.stat(os.path.join(e, "private", "2.key")).st_mode) == 0o600
+    assert read_mission_id(e) == "m-1" and sorted(load_verifier(e).public_keys) == [0, 1, 2, 3]
+    signer, original = load_signer(e, 2), load_signer(d, 2)
+    assert load_verifier(d).public_keys[2].verify(signer.private_key.sign(b"x"), b"x") is None
+    assert signer.mission_id == original.mission_id == "m-1"
+    with pytest.raises(Exception, match="no private key for id 1"):
+        load_signer(e, 1)                                  # the others' keys stay on the mission's machine
+    capsys.readouterr()
+    assert main(["export", d, "--id", "3", "--out", e]) == 2          # refuses to overwrite
+    assert "--force" in capsys.readouterr().err
+    assert main(["export", d, "--id", "3", "--out", e, "--force"]) == 0
+    assert os.listdir(os.path.join(e, "private")) == ["3.key"]
+    assert main(["export", d, "--id", "9", "--out", str(tmp_path / "x")]) == 2    # no such participant
+    assert not os.path.exists(tmp_path / "x")
+
+
 def exit_code(argv):
     """main's return code, or argparse's exit code."""
     try:

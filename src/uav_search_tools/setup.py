@@ -24,6 +24,7 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "start = uav_search_tools.start:main",
+        "netns = uav_search_tools.netns:main",
         "inprocess = uav_search_tools.inprocess:main",
         "benchmark = uav_search_tools.benchmark:main",
         "verify = uav_search_tools.verify:main",

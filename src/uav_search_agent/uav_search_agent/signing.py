@@ -149,23 +149,48 @@ def create_keystore(directory, uav_ids, mission_id=None, force=False):
         _label("mission_id", mission_id)
     except ValueError as exc:
         raise KeystoreError(str(exc)) from None
-    public, private = os.path.join(directory, "public"), os.path.join(directory, "private")
-    found = os.path.exists(os.path.join(directory, "mission_id")) or any(
-        os.path.isdir(d) and os.listdir(d) for d in (public, private))
-    if found and not force:
-        raise KeystoreError(f"keystore {directory} exists; pass force=True (--force) to overwrite it")
-    if force:
-        for folder in (public, private):
-            for name in os.listdir(folder) if os.path.isdir(folder) else ():
-                os.remove(os.path.join(folder, name))
-    os.makedirs(public, exist_ok=True)
-    os.makedirs(private, mode=0o700, exist_ok=True)
-    os.chmod(private, 0o700)
+    public, private = _empty_keystore(directory, force)
     for i in [WORLD_ID] + [int(i) for i in ids]:
         key = Ed25519PrivateKey.generate()
         _write_private(os.path.join(private, f"{i}.key"), _raw_private(key))
         with open(os.path.join(public, f"{i}.pub"), "wb") as f:
             f.write(_raw_public(key.public_key()))
+    with open(os.path.join(directory, "mission_id"), "w") as f:
+        f.write(mission_id + "\n")
+    return mission_id
+
+
+def _empty_keystore(directory, force):
+    """<dir>/public and <dir>/private (mode 0700), emptied; refuses (KeystoreError)
+    to touch an existing keystore unless ``force``."""
+    public, private = os.path.join(directory, "public"), os.path.join(directory, "private")
+    found = os.path.exists(os.path.join(directory, "mission_id")) or any(
+        os.path.isdir(d) and os.listdir(d) for d in (public, private))
+    if found and not force:
+        raise KeystoreError(f"keystore {directory} exists; pass force=True (--force) to overwrite it")
+    for folder in (public, private):
+        for name in os.listdir(folder) if os.path.isdir(folder) else ():
+            os.remove(os.path.join(folder, name))
+    os.makedirs(public, exist_ok=True)
+    os.makedirs(private, mode=0o700, exist_ok=True)
+    os.chmod(private, 0o700)
+    return public, private
+
+
+def export_keystore(source, directory, own_id, force=False):
+    """Write into ``directory`` the keystore participant ``own_id`` needs on its own
+    computer: the mission id, every public key and its own private key only.
+    Refuses (KeystoreError) to overwrite an existing keystore unless ``force``."""
+    mission_id, keys = read_mission_id(source), public_keys(source)
+    if own_id not in keys:
+        raise KeystoreError(f"no participant {own_id!r} in {source}")
+    load_signer(source, own_id)                     # its private key is there, matches, and is private
+    public, private = _empty_keystore(directory, force)
+    for i, key in keys.items():
+        with open(os.path.join(public, f"{i}.pub"), "wb") as f:
+            f.write(_raw_public(key))
+    with open(os.path.join(source, "private", f"{own_id}.key"), "rb") as f:
+        _write_private(os.path.join(private, f"{own_id}.key"), f.read())
     with open(os.path.join(directory, "mission_id"), "w") as f:
         f.write(mission_id + "\n")
     return mission_id

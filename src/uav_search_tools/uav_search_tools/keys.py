@@ -2,9 +2,12 @@
 
     keys create --out DIR --uavs 4 [--mission-id ID] [--force]
     keys show DIR
+    keys export DIR --id 2 --out DIR2 [--force]
 
 ``create`` writes keys for the world (id 0) and UAVs 1..N; each node is then
 started with the keystore folder and loads its own private key from it.
+``export`` writes the keystore of one participant's computer (docs/deployment.md):
+the mission id, every public key and that participant's private key only.
 Exit code 2 with a one-line reason on bad input.
 """
 import argparse
@@ -15,7 +18,7 @@ import sys
 
 from cryptography.hazmat.primitives import serialization
 
-from uav_search_agent.signing import KeystoreError, create_keystore, load_verifier
+from uav_search_agent.signing import KeystoreError, create_keystore, export_keystore, load_verifier
 
 MAX_UAVS = 1000          # ScenarioParams.uav_count's cap
 
@@ -30,6 +33,11 @@ def _parser():
     c.add_argument("--force", action="store_true", help="overwrite an existing keystore")
     s = sub.add_parser("show", help="print a keystore's mission id, participants and key files")
     s.add_argument("directory")
+    e = sub.add_parser("export", help="the keystore one participant needs: public keys and its own private key")
+    e.add_argument("directory", help="the mission keystore")
+    e.add_argument("--id", required=True, type=int, help="the participant: 0 (world) or a UAV id")
+    e.add_argument("--out", required=True, help="keystore folder for that participant (created)")
+    e.add_argument("--force", action="store_true", help="overwrite an existing keystore")
     return ap
 
 
@@ -55,10 +63,16 @@ def show(args):
         print(f"{i:>4} {who:<8} public sha256:{hashlib.sha256(raw).hexdigest()[:16]}  {note}")
 
 
+def export(args):
+    mission = export_keystore(args.directory, args.out, args.id, force=args.force)
+    who = "the world" if args.id == 0 else f"UAV {args.id}"
+    print(f"keys: keystore {args.out}: mission {mission}, every public key, the private key of {who} only")
+
+
 def main(argv=None):
     args = _parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        (create if args.command == "create" else show)(args)
+        {"create": create, "show": show, "export": export}[args.command](args)
     except (KeystoreError, OSError) as exc:
         print(f"keys: {exc}", file=sys.stderr)
         return 2

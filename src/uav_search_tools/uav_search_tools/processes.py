@@ -49,17 +49,40 @@ class DomainLock:
         self._reservation.__exit__(None, None, None)
 
 
-class ProcessGroup:
-    """Child processes, each in its own session so that nothing is left behind."""
+class ThisHost:
+    """Where a ProcessGroup starts its processes: here, on this machine's network.
+    Another placement (netns.py: one network namespace per process) gives each
+    process name its command line, the environment to add and a function that
+    moves the child there before it runs (None: stay)."""
 
-    def __init__(self, env):
+    def argv(self, name, argv):
+        return argv
+
+    def env(self, name):
+        return {}
+
+    def enter(self, name):
+        return None
+
+    def close(self):
+        pass
+
+
+class ProcessGroup:
+    """Child processes, each in its own session so that nothing is left behind,
+    each started where ``placement`` (default ThisHost) puts it."""
+
+    def __init__(self, env, placement=None):
         self.env, self.procs, self.argv = env, {}, {}
+        self.placement = placement or ThisHost()
 
     def start(self, name, argv, log_path=None, append=False):
         out = open(log_path, "a" if append else "w") if log_path else subprocess.DEVNULL
         self.argv[name] = argv
-        self.procs[name] = subprocess.Popen(argv, env=self.env, stdout=out, stderr=subprocess.STDOUT,
-                                            start_new_session=True, preexec_fn=_die_with_parent)
+        place = self.placement
+        self.procs[name] = subprocess.Popen(place.argv(name, argv), env=dict(self.env, **place.env(name)), stdout=out,
+                                            stderr=subprocess.STDOUT, start_new_session=True,
+                                            preexec_fn=_child_setup(place.enter(name)))
         return self.procs[name]
 
     def restart(self, name, log_path=None):
@@ -96,6 +119,13 @@ class ProcessGroup:
             except subprocess.TimeoutExpired:
                 _signal_group(p, signal.SIGKILL)
                 p.wait()
+
+
+def _child_setup(enter):
+    """The preexec_fn of a child: die with the launcher, then ``enter()`` its place (if any)."""
+    if enter is None:
+        return _die_with_parent
+    return lambda: (_die_with_parent(), enter())
 
 
 def _die_with_parent():

@@ -30,12 +30,14 @@ from uav_search_agent.dynamics import DynamicsParams
 from uav_search_agent.signing import create_keystore
 from uav_search_world.scenario import Scenario
 
-from .processes import DomainLock, ProcessGroup, executable
+from .processes import DomainLock, ProcessGroup, ThisHost, executable
 from .progress import JsonlFollower, MissionProgress, human_summary
 
 
-def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="start", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser(prog="start", description=__doc__):
+    """The launcher's options (``netns`` adds its own to these)."""
+    ap = argparse.ArgumentParser(prog=prog, description=description,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--uavs", type=int, default=4, help="number of UAVs (paper: 4)")
     ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds (paper: 600)")
@@ -58,11 +60,20 @@ def parse_args(argv):
     ap.add_argument("--link-loss", type=float, default=0.0, help="relay fault model: loss probability per copy")
     ap.add_argument("--link-delay", type=int, default=0, help="relay fault model: largest delay, steps")
     ap.add_argument("--link-duplication", type=float, default=0.0, help="relay fault model: duplication probability")
+    ap.add_argument("--wall-limit", type=float, default=None, metavar="S",
+                    help="stop the mission (status interrupted) after S wall-clock seconds (default: no limit)")
+    return ap
+
+
+def parse_args(argv, ap=None):
+    ap = ap or build_parser()
     args = ap.parse_args(argv)
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
     if not args.duration > 0:
         ap.error("--duration must be > 0")
+    if args.wall_limit is not None and not args.wall_limit > 0:
+        ap.error("--wall-limit must be > 0")
     return args
 
 
@@ -172,8 +183,22 @@ def _report(out, code, t0, figures, restarts):
     return code
 
 
+class WallLimitReached(Exception):
+    """The mission ran out of its wall-clock budget (--wall-limit)."""
+
+
+def _process_names(args, fleet):
+    return [*(["recorder"] if args.record is not None else []), "world", *[f"uav{i}" for i in fleet]]
+
+
 def main(argv=None):
-    args = parse_args(sys.argv[1:] if argv is None else argv)
+    return run_mission(parse_args(sys.argv[1:] if argv is None else argv))
+
+
+def run_mission(args, placement_for=None):
+    """Run the mission of ``args`` (see build_parser) to its end; the exit code.
+    ``placement_for(names, domain, out)``: where each process (by name) runs, an
+    object as processes.ThisHost (the default: all on this machine), closed at the end."""
     out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
     os.makedirs(out, exist_ok=True)
     for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
@@ -185,7 +210,12 @@ def main(argv=None):
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     fleet = list(range(1, args.uavs + 1))
-    group = ProcessGroup(env)
+    try:
+        placement = placement_for(_process_names(args, fleet), lock.domain, out) if placement_for else ThisHost()
+    except BaseException:
+        lock.release()
+        raise
+    group = ProcessGroup(env, placement)
     signal.signal(signal.SIGTERM, _terminate)
     t0 = time.monotonic()
     print(f"start: {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, {args.planner}, "
@@ -194,8 +224,9 @@ def main(argv=None):
     progress, follower = MissionProgress(steps, DynamicsParams().period), JsonlFollower(os.path.join(out, "metrics.jsonl"))
 
     def show():
-        for rec in follower.new_records():
-            progress.update(rec)
+        _show_new_records(follower, progress)
+        if args.wall_limit is not None and time.monotonic() - t0 > args.wall_limit:
+            raise WallLimitReached
 
     code = 1
     restarts = {f"uav{i}": 0 if args.no_restart else args.max_restarts for i in fleet}
@@ -210,15 +241,25 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("\nstart: interrupted; stopping every node (the world writes what it has)", file=sys.stderr)
         code = 130
+    except WallLimitReached:
+        print(f"\nstart: --wall-limit {args.wall_limit:g} s reached; stopping every node", file=sys.stderr)
+        code = 1
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)       # a second Ctrl-C does not cut the clean-up short
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         group.stop()
+        placement.close()
         lock.release()
-        show()
+        _show_new_records(follower, progress)
         progress.close()
     return _report(out, code, t0, not args.no_figures,
                    {n: args.max_restarts - left for n, left in restarts.items()})
+
+
+def _show_new_records(follower, progress):
+    """The last records on disk, into the progress line."""
+    for rec in follower.new_records():
+        progress.update(rec)
 
 
 if __name__ == "__main__":
