@@ -4,6 +4,7 @@ metrics as the in-process runner; a killed launcher leaves no namespace behind.
 Skipped (with the error) where network namespaces cannot be created."""
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -95,8 +96,17 @@ def _nodes_once_up(out, p, steps=3):
     """{pid: cmdline} of this launcher's nodes (not the namespace holders), once ``steps`` steps are on disk."""
     _wait_for_step(out, steps - 1, p)
     kids = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
-    cmdlines = {int(k): open(f"/proc/{k}/cmdline").read().replace("\0", " ") for k in kids}
+    cmdlines = {int(k): _cmdline(k) for k in kids}
     return {k: c for k, c in cmdlines.items() if "/lib/uav_search_" in c}, cmdlines
+
+
+def _cmdline(pid):
+    """The command line of ``pid``, "" if it is gone."""
+    try:
+        with open(f"/proc/{pid}/cmdline") as f:
+            return f.read().replace("\0", " ")
+    except FileNotFoundError:
+        return ""
 
 
 def _udp_sockets(pid):
@@ -215,3 +225,22 @@ def test_a_subnet_without_room_or_sense_is_refused(subnet):
     r = subprocess.run([resolve("uav_search_tools", "netns"), "--subnet", subnet, "--uavs", "4"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and "--subnet" in r.stderr.splitlines()[-1] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_crashed_agent_is_restarted_on_its_own_host(namespaces, tmp_path):
+    out = tmp_path / "crash"
+    p = _netns(out, duration=20, uavs=3, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    nodes, _ = _nodes_once_up(out, p)
+    uav3 = json.loads((out / "hosts.json").read_text())["hosts"]["uav3"]["namespace"]
+    victim = next(k for k, c in nodes.items() if "uav_id:=3 " in c)
+    os.kill(victim, signal.SIGKILL)
+    deadline = time.monotonic() + 60
+    while not (again := [k for k, c in _nodes_once_up(out, p)[0].items() if "uav_id:=3 " in c and k != victim]):
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    assert os.readlink(f"/proc/{again[0]}/ns/net") == uav3         # the same host, the same address
+    stdout, err = p.communicate(timeout=120)
+    assert p.returncode == 0 and "uav3 exited with code -9; restarting it" in err, err + stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == 40 and summary["invariant_violations"] == 0
+    assert summary["restarts"]["uav3"] == 1 and summary["agents"]["uav3"]["last_step"] == 39

@@ -72,9 +72,11 @@ class Holder:
     """A process holding a new network namespace open."""
 
     def __init__(self):
+        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        path = os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p)
         self.proc = subprocess.Popen([sys.executable, "-m", "uav_search_tools.hosts"], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     start_new_session=True)
+                                     start_new_session=True, env=dict(os.environ, PYTHONPATH=path))
         line = self.proc.stdout.readline().split()
         if line[:1] != ["ready"]:
             self.proc.wait()
