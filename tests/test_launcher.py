@@ -199,3 +199,12 @@ def test_a_stalled_agent_in_lockstep_costs_one_timeout_and_is_counted(tmp_path):
     assert s["status"] == "completed" and s["invariant_violations"] == 0 and s["steps"] == 20
     assert 1 <= s["control_timeouts"] <= 2 and missed.get(3, 0) >= 1
     assert sum(v for k, v in missed.items() if k != 3) == 0, missed
+
+
+def test_a_wall_limit_stops_the_mission_and_keeps_the_results(tmp_path):
+    out = tmp_path / "limit"
+    p = _start(out, "--wall-limit", "20", "--no-figures", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stdout, err = p.communicate(timeout=120)
+    assert p.returncode == 1 and "--wall-limit 20 s reached; stopping every node" in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 1200 and summary["launcher_wall_time"] >= 20
