@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 
 from .cones import classify
-from .dynamics import rollout
+from .dynamics import rollout, step
 from .seeker import footprint_corners, fov_orientation, reach
 
 
@@ -95,7 +95,9 @@ class UnexploredRaster:
             flat, owner = np.concatenate(cells), np.repeat(np.arange(len(rows)), counts)
             live = self.masks[rows[owner], flat]
             flat, owner = flat[live], owner[live]
-            inside = shapely.contains_xy(tiled.pieces[rows, cols][owner], self.gx[flat], self.gy[flat])
+            changed = tiled.pieces[rows, cols]
+            shapely.prepare(changed)              # same answers, an indexed point-in-polygon test
+            inside = shapely.contains_xy(changed[owner], self.gx[flat], self.gy[flat])
             self.masks[rows[owner], flat] = inside
         self._ids, self._synced = ids, tiled.pieces.copy()
 
@@ -228,22 +230,33 @@ class SmMpcPlanner:
     def _search(self, state, prefix, area, flat, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
         areas): ``area`` is phi of the cells of Xbar^P_l seen along the prefix (the
-        union in eq. 27), per cone."""
+        union in eq. 27), per cone. The children of a node are scored together."""
         depth = len(prefix)
-        ncell = self.raster.nx * self.raster.ny
-        for u in self.levels[depth]:
-            nxt = rollout(state, (u,), self.dynamics)[0]
-            cells = self.seen_cells(nxt)
-            cells = cells[flat[cells]]
-            new = cells[~self._scratch[cells]]
-            grown = area + np.bincount(new // ncell, minlength=len(self.cones)) * self.raster.cell ** 2
+        levels = self.levels[depth]
+        children = [step(state, u, self.dynamics) for u in levels]
+        new, grown = self._new_cells(children, area, flat)
+        for c, u in enumerate(levels):
             seq = prefix + (u,)
             if depth + 1 == self.params.horizon:
-                leaves.append((seq, nxt, grown))
+                leaves.append((seq, children[c], grown[c]))
             else:
-                self._scratch[new] = True
-                self._search(nxt, seq, grown, flat, leaves)
-                self._scratch[new] = False
+                self._scratch[new[c]] = True
+                self._search(children[c], seq, grown[c], flat, leaves)
+                self._scratch[new[c]] = False
+
+    def _new_cells(self, states, area, flat):
+        """Per state: the cells of Xbar^P (``flat``) its footprint sees that the prefix
+        has not (``_scratch``), and ``area`` grown by their measure per cone."""
+        ncell, count = self.raster.nx * self.raster.ny, len(self.cones)
+        keys = [self.seen_cells(s) for s in states]
+        cells = np.concatenate(keys)
+        owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])
+        fresh = flat[cells] & ~self._scratch[cells]
+        cells, owner = cells[fresh], owner[fresh]
+        counts = np.bincount(owner * count + cells // ncell, minlength=len(states) * count)
+        grown = area + counts.reshape(len(states), count) * self.raster.cell ** 2
+        split = np.cumsum(np.bincount(owner, minlength=len(states)))[:-1]
+        return np.split(cells, split), grown
 
     def _best_leaf(self, leaves, cones, points):
         """Index of the sequence with the largest max_l J_l, eq. (27); the first on ties."""

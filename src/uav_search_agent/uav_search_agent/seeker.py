@@ -116,9 +116,19 @@ class ConeGeometry:
     def cone_footprints(self, state, params):
         """(F_i, [F_{i,l} for l = 1..L]) at x^u_i: eqs. (2) and (11), exact polygons."""
         fp = footprint(state, params)
-        origin = np.array([state.x, state.y])
-        parts = [Polygon(self.mirrored_section(i, state.z) + origin) for i in range(len(self.cones))]
-        return fp, list(shapely.intersection(fp, np.array(parts, dtype=object)))
+        coords, ring_of = self._closed_sections(state.z)
+        parts = shapely.polygons(shapely.linearrings(coords + np.array([state.x, state.y]), indices=ring_of))
+        return fp, list(shapely.intersection(fp, parts))
+
+    def _closed_sections(self, altitude):
+        """The closed rings of every mirrored section at ``altitude``, stacked, and
+        the ring index of each vertex (one vectorised construction per call)."""
+        key = ("rings", round(float(altitude), 9))
+        if key not in self._sections:
+            rings = [self.mirrored_section(i, altitude) for i in range(len(self.cones))]
+            rings = [np.vstack([r, r[:1]]) for r in rings]
+            self._sections[key] = (np.concatenate(rings), np.repeat(np.arange(len(rings)), [len(r) for r in rings]))
+        return self._sections[key]
 
     def orientations(self):
         return np.array([c.orientation for c in self.cones])

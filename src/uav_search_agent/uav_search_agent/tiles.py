@@ -132,16 +132,18 @@ class TiledSets:
         mostly hold equal pieces) maps the exact WKB of a tile's pieces to its area.
         """
         cache = {} if cache is None else cache
-        prev = cache.get("pieces")
+        prev, ids = cache.get("pieces"), self.piece_ids()
         if prev is None or prev.shape != self.pieces.shape:
             changed = np.arange(self.pieces.shape[1])
             cache["areas"] = np.zeros(self.pieces.shape[1])
-        else:
-            changed = np.flatnonzero(np.any(~shapely.equals_exact(self.pieces, prev, 0.0), axis=0))
+        else:                   # the same piece object is the same piece; others are compared
+            moved = np.flatnonzero(np.any(ids != cache["ids"], axis=0))
+            same = shapely.equals_exact(self.pieces[:, moved], prev[:, moved], 0.0)
+            changed = moved[np.any(~same, axis=0)]
         areas = cache["areas"]
         if len(changed):
             areas[changed] = self._tile_union_areas(changed, {} if shared is None else shared)
-        cache["pieces"] = self.pieces.copy()
+        cache["pieces"], cache["ids"] = self.pieces.copy(), ids    # the copy keeps the ids unique
         return float(areas.sum())
 
     def _tile_union_areas(self, tiles, shared):

@@ -63,10 +63,12 @@ class World:
         visible = in_fov.copy()
         if np.any(in_fov):
             visible[in_fov] = line_of_sight(np.array(s.position), self.target_xyz[in_fov], self.scenario.obstacles)
+        detections, seen = {}, np.flatnonzero(visible)
+        if not len(seen):                 # no noise drawn, so no generator needed
+            return Observation(uav_id, self.step_index, s, corners, detections)
         rng = np.random.default_rng([self.scenario.seed, self.step_index, uav_id])
         w1, w2 = self.noise_bound
-        detections = {}
-        for idx in np.flatnonzero(visible):
+        for idx in seen:
             noise = rng.uniform([-w1, -w2], [w1, w2])
             detections[int(self.target_ids[idx])] = tuple(float(v) for v in self.target_xyz[idx, :2] + noise)
         return Observation(uav_id, self.step_index, s, corners, detections)
@@ -103,10 +105,10 @@ class World:
 
 def _inside_convex(corners, pts):
     """Points inside (or on) the counter-clockwise convex polygon ``corners``."""
-    inside = np.ones(len(pts), dtype=bool)
-    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
-        inside &= (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0]) >= 0
-    return inside
+    a, b = corners, corners[(np.arange(len(corners)) + 1) % len(corners)]
+    side = ((b[:, 0] - a[:, 0])[:, None] * (pts[:, 1][None, :] - a[:, 1][:, None])
+            - (b[:, 1] - a[:, 1])[:, None] * (pts[:, 0][None, :] - a[:, 0][:, None]))
+    return np.all(side >= 0, axis=0)
 
 
 def footprint_polygon(observation):
