@@ -222,41 +222,42 @@ class SmMpcPlanner:
         """(sequence, end state, areas) for every sequence of U_0 x ... x U_{h-1};
         areas[l] = phi(Xbar^P_l cap union_kappa F_{i,l}(x^P_{k+kappa})), the first
         term of eq. (27), with Xbar^P the flat raster ``flat``."""
-        self._scratch = np.zeros(flat.shape, dtype=bool)
+        self._unseen = flat.copy()           # Xbar^P minus the cells seen along the prefix
         leaves = []
-        self._search(state, (), np.zeros(len(self.cones)), flat, leaves)
+        self._search(state, (), np.zeros(len(self.cones)), leaves)
         return leaves
 
-    def _search(self, state, prefix, area, flat, leaves):
+    def _search(self, state, prefix, area, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
         areas): ``area`` is phi of the cells of Xbar^P_l seen along the prefix (the
         union in eq. 27), per cone. The children of a node are scored together."""
         depth = len(prefix)
-        levels = self.levels[depth]
+        levels, last = self.levels[depth], depth + 1 == self.params.horizon
         children = [step(state, u, self.dynamics) for u in levels]
-        new, grown = self._new_cells(children, area, flat)
+        new, grown = self._new_cells(children, area, split=not last)
         for c, u in enumerate(levels):
-            seq = prefix + (u,)
-            if depth + 1 == self.params.horizon:
-                leaves.append((seq, children[c], grown[c]))
+            if last:
+                leaves.append((prefix + (u,), children[c], grown[c]))
             else:
-                self._scratch[new[c]] = True
-                self._search(children[c], seq, grown[c], flat, leaves)
-                self._scratch[new[c]] = False
+                self._unseen[new[c]] = False
+                self._search(children[c], prefix + (u,), grown[c], leaves)
+                self._unseen[new[c]] = True
 
-    def _new_cells(self, states, area, flat):
-        """Per state: the cells of Xbar^P (``flat``) its footprint sees that the prefix
-        has not (``_scratch``), and ``area`` grown by their measure per cone."""
+    def _new_cells(self, states, area, split=True):
+        """Per state: the cells its footprint sees that are still in ``_unseen``
+        (if ``split``), and ``area`` grown by their measure per cone."""
         ncell, count = self.raster.nx * self.raster.ny, len(self.cones)
         keys = [self.seen_cells(s) for s in states]
         cells = np.concatenate(keys)
         owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])
-        fresh = flat[cells] & ~self._scratch[cells]
+        fresh = self._unseen[cells]
         cells, owner = cells[fresh], owner[fresh]
         counts = np.bincount(owner * count + cells // ncell, minlength=len(states) * count)
         grown = area + counts.reshape(len(states), count) * self.raster.cell ** 2
-        split = np.cumsum(np.bincount(owner, minlength=len(states)))[:-1]
-        return np.split(cells, split), grown
+        if not split:
+            return None, grown
+        ends = np.cumsum(np.bincount(owner, minlength=len(states)))
+        return [cells[a:b] for a, b in zip(np.r_[0, ends[:-1]], ends)], grown
 
     def _best_leaf(self, leaves, cones, points):
         """Index of the sequence with the largest max_l J_l, eq. (27); the first on ties."""

@@ -49,6 +49,10 @@ class Tiling:
         return np.flatnonzero((b[:, 0] <= bx1) & (b[:, 2] >= bx0) & (b[:, 1] <= by1) & (b[:, 3] >= by0))
 
 
+_INTERSECTIONS = {}            # (tile, vertex cap, tolerance, WKB mine, WKB theirs) -> tidied piece
+_INTERSECTIONS_LIMIT = 4096
+
+
 class TiledSets:
     """The sets S_1..S_L as an (L, T) object array of pieces."""
 
@@ -96,10 +100,28 @@ class TiledSets:
         """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both are skipped."""
         if other.tiling != self.tiling or len(other) != len(self):
             raise ValueError("cannot intersect sets on different tilings or cone counts")
-        same = shapely.equals_exact(self.pieces, other.pieces, 0.0)
+        same = self.piece_ids() == other.piece_ids()          # one piece object: equal
+        same[~same] = shapely.equals_exact(self.pieces[~same], other.pieces[~same], 0.0)
         rows, cols = np.nonzero(~same)
         if len(rows):
-            self._store(rows, cols, shapely.intersection(self.pieces[rows, cols], other.pieces[rows, cols]))
+            self.pieces[rows, cols] = self._intersections(cols, self.pieces[rows, cols], other.pieces[rows, cols])
+
+    def _intersections(self, cols, mine, theirs):
+        """The tidied mine[k] cap theirs[k] (pieces of tile cols[k]), each computed once
+        per process for its exact operands (WKB, in order): in a fleet the same
+        pair comes up once per neighbour holding it, and the result depends on
+        nothing else, so a remembered piece is bit for bit the one computed."""
+        keys = [(int(c), self.max_vertices, self.tolerance, a, b)
+                for c, a, b in zip(cols, shapely.to_wkb(mine), shapely.to_wkb(theirs))]
+        out = np.empty(len(keys), dtype=object)
+        out[:] = [_INTERSECTIONS.get(key) for key in keys]
+        todo = np.array([k for k, g in enumerate(out) if g is None], dtype=int)
+        if len(todo):
+            out[todo] = self._tidy(shapely.intersection(mine[todo], theirs[todo]), cols[todo])
+            if len(_INTERSECTIONS) + len(todo) > _INTERSECTIONS_LIMIT:
+                _INTERSECTIONS.clear()
+            _INTERSECTIONS.update((keys[k], out[k]) for k in todo)
+        return out
 
     def _store(self, rows, cols, results):
         self.pieces[rows, cols] = self._tidy(results, cols)
@@ -174,9 +196,12 @@ class TiledSets:
 
     def covers(self, l, x, y):
         """Is the point (x, y) in S_l (closed)?"""
-        pt = shapely.Point(x, y)
+        return bool(self.covering_cones(x, y)[l])
+
+    def covering_cones(self, x, y):
+        """Per l: is the point (x, y) in S_l (closed)? One vectorised test for all l."""
         t = self.tiling.overlapping((x, y, x, y))
-        return bool(np.any(shapely.covers(self.pieces[l, t], pt)))
+        return np.any(shapely.covers(self.pieces[:, t], shapely.Point(x, y)), axis=1)
 
     def set_of(self, l):
         """S_l as one geometry: a GeometryCollection of its non-empty pieces."""

@@ -33,8 +33,8 @@ def invariant_violations(uav_id, estimate, targets):
             if not estimate.targets[t.target_id].covers(pt):
                 out.append(Violation(uav_id, t.target_id, "target listed but outside its set estimate"))
             continue
-        missing = [l + 1 for l, ok in enumerate(t.detectable_cones)
-                   if ok and not estimate.unexplored.covers(l, t.x, t.y)]
+        covered = estimate.unexplored.covering_cones(t.x, t.y)
+        missing = [l + 1 for l, ok in enumerate(t.detectable_cones) if ok and not covered[l]]
         if missing:
             out.append(Violation(uav_id, t.target_id, f"unlisted target outside Xbar_l for cones {missing}"))
     return out
@@ -50,7 +50,7 @@ def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
     per_cone = np.array([e.unexplored.areas() for e in estimates])
     cone_count = per_cone.shape[1]
     union = [e.unexplored.union_area(c, shared) for e, c in zip(estimates, caches)]
-    target_sets = [shapely.union_all(list(e.targets.values())).area if e.targets else 0.0 for e in estimates]
+    target_sets = [_target_set_area(e, c) for e, c in zip(estimates, caches)]
     phi = [sum(x.area for x in e.targets.values()) + per_cone[i].sum() / cone_count
            for i, e in enumerate(estimates)]
     mean_cone = per_cone.mean(axis=0)
@@ -65,6 +65,18 @@ def fig5_metrics(estimates, caches=None, low=(0, 1, 2, 3), high=(4, 5, 6, 7)):
         "target_set_area": float(np.mean(target_sets)),
         "uncertainty": float(np.mean(phi)),
     }
+
+
+def _target_set_area(estimate, cache=None):
+    """phi(union_j X_{i,j}); remembered in ``cache`` while the same set objects are listed."""
+    sets = tuple(estimate.targets.values())
+    known = cache.get("target_sets") if cache is not None else None
+    if known is not None and len(known) == len(sets) and all(a is b for a, b in zip(known, sets)):
+        return cache["target_set_area"]
+    area = shapely.union_all(list(sets)).area if sets else 0.0
+    if cache is not None:
+        cache["target_sets"], cache["target_set_area"] = sets, area
+    return area
 
 
 def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None, states=None):
