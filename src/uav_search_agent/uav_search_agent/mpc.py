@@ -222,10 +222,26 @@ class SmMpcPlanner:
         """(sequence, end state, areas) for every sequence of U_0 x ... x U_{h-1};
         areas[l] = phi(Xbar^P_l cap union_kappa F_{i,l}(x^P_{k+kappa})), the first
         term of eq. (27), with Xbar^P the flat raster ``flat``."""
-        self._unseen = flat.copy()           # Xbar^P minus the cells seen along the prefix
         leaves = []
+        if not self._live_near(state, flat):       # nothing to see: every area is 0
+            self._unseen = None
+            self._search(state, (), np.zeros(len(self.cones)), leaves)
+            return leaves
+        self._unseen = flat.copy()           # Xbar^P minus the cells seen along the prefix
         self._search(state, (), np.zeros(len(self.cones)), leaves)
         return leaves
+
+    def _live_near(self, state, flat):
+        """Is any cell of ``flat`` within reach of a footprint along the horizon?
+        (The window: the footprint's reach at the highest altitude the horizon
+        can reach, plus the distance it can fly, plus four cells for the snapping.)"""
+        r, p, d = self.raster, self.params, self.dynamics
+        travel = p.horizon * d.period * d.speed
+        cells = int(math.ceil((reach(self.seeker, state.z + travel) + travel) / r.cell)) + 4
+        i = int(math.floor((state.x - r.x0) / r.cell))
+        j = int(math.floor((state.y - r.y0) / r.cell))
+        grid = flat.reshape(len(self.cones), r.ny, r.nx)
+        return bool(grid[:, max(j - cells, 0):max(j + cells + 1, 0), max(i - cells, 0):max(i + cells + 1, 0)].any())
 
     def _search(self, state, prefix, area, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
@@ -238,6 +254,8 @@ class SmMpcPlanner:
         for c, u in enumerate(levels):
             if last:
                 leaves.append((prefix + (u,), children[c], grown[c]))
+            elif new[c] is None:
+                self._search(children[c], prefix + (u,), grown[c], leaves)
             else:
                 self._unseen[new[c]] = False
                 self._search(children[c], prefix + (u,), grown[c], leaves)
@@ -247,6 +265,8 @@ class SmMpcPlanner:
         """Per state: the cells its footprint sees that are still in ``_unseen``
         (if ``split``), and ``area`` grown by their measure per cone."""
         ncell, count = self.raster.nx * self.raster.ny, len(self.cones)
+        if self._unseen is None:
+            return [None] * len(states), area + np.zeros((len(states), count))
         keys = [self.seen_cells(s) for s in states]
         cells = np.concatenate(keys)
         owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])

@@ -130,7 +130,8 @@ class TiledSets:
         """Polygonal part, sound outer simplification above the vertex cap, normal form."""
         geoms = np.asarray(geoms, dtype=object)
         types = shapely.get_type_id(geoms)
-        odd = np.flatnonzero(~np.isin(types, POLYGONAL_TYPES) | shapely.is_empty(geoms))
+        polygonal_type = np.logical_or.reduce([types == t for t in POLYGONAL_TYPES])
+        odd = np.flatnonzero(~polygonal_type | shapely.is_empty(geoms))
         for k in odd:
             geoms[k] = polygonal(geoms[k])
         big = np.flatnonzero(shapely.get_num_coordinates(geoms) > self.max_vertices)
