@@ -51,7 +51,7 @@ class DynamicsParams:
 
 
 _STATE_BITS = struct.Struct("<8d").pack     # a state and an input, bit for bit (0.0 and -0.0 differ)
-_MEMO_LIMIT = 200000
+_MEMO_LIMIT = 50000
 _memo = {}                                   # DynamicsParams -> {bits of (x_k, u_k): x_{k+1}}
 
 
