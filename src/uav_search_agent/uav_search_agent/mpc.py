@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 
 from .cones import classify
-from .dynamics import rollout
+from .dynamics import rollout, step
 from .seeker import footprint_corners, fov_orientation, reach
 
 
@@ -95,7 +95,9 @@ class UnexploredRaster:
             flat, owner = np.concatenate(cells), np.repeat(np.arange(len(rows)), counts)
             live = self.masks[rows[owner], flat]
             flat, owner = flat[live], owner[live]
-            inside = shapely.contains_xy(tiled.pieces[rows, cols][owner], self.gx[flat], self.gy[flat])
+            changed = tiled.pieces[rows, cols]
+            shapely.prepare(changed)              # same answers, an indexed point-in-polygon test
+            inside = shapely.contains_xy(changed[owner], self.gx[flat], self.gy[flat])
             self.masks[rows[owner], flat] = inside
         self._ids, self._synced = ids, tiled.pieces.copy()
 
@@ -220,30 +222,62 @@ class SmMpcPlanner:
         """(sequence, end state, areas) for every sequence of U_0 x ... x U_{h-1};
         areas[l] = phi(Xbar^P_l cap union_kappa F_{i,l}(x^P_{k+kappa})), the first
         term of eq. (27), with Xbar^P the flat raster ``flat``."""
-        self._scratch = np.zeros(flat.shape, dtype=bool)
         leaves = []
-        self._search(state, (), np.zeros(len(self.cones)), flat, leaves)
+        if not self._live_near(state, flat):       # nothing to see: every area is 0
+            self._unseen = None
+            self._search(state, (), np.zeros(len(self.cones)), leaves)
+            return leaves
+        self._unseen = flat.copy()           # Xbar^P minus the cells seen along the prefix
+        self._search(state, (), np.zeros(len(self.cones)), leaves)
         return leaves
 
-    def _search(self, state, prefix, area, flat, leaves):
+    def _live_near(self, state, flat):
+        """Is any cell of ``flat`` within reach of a footprint along the horizon?
+        (The window: the footprint's reach at the highest altitude the horizon
+        can reach, plus the distance it can fly, plus four cells for the snapping.)"""
+        r, p, d = self.raster, self.params, self.dynamics
+        travel = p.horizon * d.period * d.speed
+        cells = int(math.ceil((reach(self.seeker, state.z + travel) + travel) / r.cell)) + 4
+        i = int(math.floor((state.x - r.x0) / r.cell))
+        j = int(math.floor((state.y - r.y0) / r.cell))
+        grid = flat.reshape(len(self.cones), r.ny, r.nx)
+        return bool(grid[:, max(j - cells, 0):max(j + cells + 1, 0), max(i - cells, 0):max(i + cells + 1, 0)].any())
+
+    def _search(self, state, prefix, area, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
         areas): ``area`` is phi of the cells of Xbar^P_l seen along the prefix (the
-        union in eq. 27), per cone."""
+        union in eq. 27), per cone. The children of a node are scored together."""
         depth = len(prefix)
-        ncell = self.raster.nx * self.raster.ny
-        for u in self.levels[depth]:
-            nxt = rollout(state, (u,), self.dynamics)[0]
-            cells = self.seen_cells(nxt)
-            cells = cells[flat[cells]]
-            new = cells[~self._scratch[cells]]
-            grown = area + np.bincount(new // ncell, minlength=len(self.cones)) * self.raster.cell ** 2
-            seq = prefix + (u,)
-            if depth + 1 == self.params.horizon:
-                leaves.append((seq, nxt, grown))
+        levels, last = self.levels[depth], depth + 1 == self.params.horizon
+        children = [step(state, u, self.dynamics) for u in levels]
+        new, grown = self._new_cells(children, area, split=not last)
+        for c, u in enumerate(levels):
+            if last:
+                leaves.append((prefix + (u,), children[c], grown[c]))
+            elif new[c] is None:
+                self._search(children[c], prefix + (u,), grown[c], leaves)
             else:
-                self._scratch[new] = True
-                self._search(nxt, seq, grown, flat, leaves)
-                self._scratch[new] = False
+                self._unseen[new[c]] = False
+                self._search(children[c], prefix + (u,), grown[c], leaves)
+                self._unseen[new[c]] = True
+
+    def _new_cells(self, states, area, split=True):
+        """Per state: the cells its footprint sees that are still in ``_unseen``
+        (if ``split``), and ``area`` grown by their measure per cone."""
+        ncell, count = self.raster.nx * self.raster.ny, len(self.cones)
+        if self._unseen is None:
+            return [None] * len(states), area + np.zeros((len(states), count))
+        keys = [self.seen_cells(s) for s in states]
+        cells = np.concatenate(keys)
+        owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])
+        fresh = self._unseen[cells]
+        cells, owner = cells[fresh], owner[fresh]
+        counts = np.bincount(owner * count + cells // ncell, minlength=len(states) * count)
+        grown = area + counts.reshape(len(states), count) * self.raster.cell ** 2
+        if not split:
+            return None, grown
+        ends = np.cumsum(np.bincount(owner, minlength=len(states)))
+        return [cells[a:b] for a, b in zip(np.r_[0, ends[:-1]], ends)], grown
 
     def _best_leaf(self, leaves, cones, points):
         """Index of the sequence with the largest max_l J_l, eq. (27); the first on ties."""

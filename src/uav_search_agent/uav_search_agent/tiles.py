@@ -49,6 +49,10 @@ class Tiling:
         return np.flatnonzero((b[:, 0] <= bx1) & (b[:, 2] >= bx0) & (b[:, 1] <= by1) & (b[:, 3] >= by0))
 
 
+_INTERSECTIONS = {}            # (tile, vertex cap, tolerance, WKB mine, WKB theirs) -> tidied piece
+_INTERSECTIONS_LIMIT = 4096
+
+
 class TiledSets:
     """The sets S_1..S_L as an (L, T) object array of pieces."""
 
@@ -96,10 +100,28 @@ class TiledSets:
         """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both are skipped."""
         if other.tiling != self.tiling or len(other) != len(self):
             raise ValueError("cannot intersect sets on different tilings or cone counts")
-        same = shapely.equals_exact(self.pieces, other.pieces, 0.0)
+        same = self.piece_ids() == other.piece_ids()          # one piece object: equal
+        same[~same] = shapely.equals_exact(self.pieces[~same], other.pieces[~same], 0.0)
         rows, cols = np.nonzero(~same)
         if len(rows):
-            self._store(rows, cols, shapely.intersection(self.pieces[rows, cols], other.pieces[rows, cols]))
+            self.pieces[rows, cols] = self._intersections(cols, self.pieces[rows, cols], other.pieces[rows, cols])
+
+    def _intersections(self, cols, mine, theirs):
+        """The tidied mine[k] cap theirs[k] (pieces of tile cols[k]), each computed once
+        per process for its exact operands (WKB, in order): in a fleet the same
+        pair comes up once per neighbour holding it, and the result depends on
+        nothing else, so a remembered piece is bit for bit the one computed."""
+        keys = [(int(c), self.max_vertices, self.tolerance, a, b)
+                for c, a, b in zip(cols, shapely.to_wkb(mine), shapely.to_wkb(theirs))]
+        out = np.empty(len(keys), dtype=object)
+        out[:] = [_INTERSECTIONS.get(key) for key in keys]
+        todo = np.array([k for k, g in enumerate(out) if g is None], dtype=int)
+        if len(todo):
+            out[todo] = self._tidy(shapely.intersection(mine[todo], theirs[todo]), cols[todo])
+            if len(_INTERSECTIONS) + len(todo) > _INTERSECTIONS_LIMIT:
+                _INTERSECTIONS.clear()
+            _INTERSECTIONS.update((keys[k], out[k]) for k in todo)
+        return out
 
     def _store(self, rows, cols, results):
         self.pieces[rows, cols] = self._tidy(results, cols)
@@ -108,7 +130,8 @@ class TiledSets:
         """Polygonal part, sound outer simplification above the vertex cap, normal form."""
         geoms = np.asarray(geoms, dtype=object)
         types = shapely.get_type_id(geoms)
-        odd = np.flatnonzero(~np.isin(types, POLYGONAL_TYPES) | shapely.is_empty(geoms))
+        polygonal_type = np.logical_or.reduce([types == t for t in POLYGONAL_TYPES])
+        odd = np.flatnonzero(~polygonal_type | shapely.is_empty(geoms))
         for k in odd:
             geoms[k] = polygonal(geoms[k])
         big = np.flatnonzero(shapely.get_num_coordinates(geoms) > self.max_vertices)
@@ -132,16 +155,18 @@ class TiledSets:
         mostly hold equal pieces) maps the exact WKB of a tile's pieces to its area.
         """
         cache = {} if cache is None else cache
-        prev = cache.get("pieces")
+        prev, ids = cache.get("pieces"), self.piece_ids()
         if prev is None or prev.shape != self.pieces.shape:
             changed = np.arange(self.pieces.shape[1])
             cache["areas"] = np.zeros(self.pieces.shape[1])
-        else:
-            changed = np.flatnonzero(np.any(~shapely.equals_exact(self.pieces, prev, 0.0), axis=0))
+        else:                   # the same piece object is the same piece; others are compared
+            moved = np.flatnonzero(np.any(ids != cache["ids"], axis=0))
+            same = shapely.equals_exact(self.pieces[:, moved], prev[:, moved], 0.0)
+            changed = moved[np.any(~same, axis=0)]
         areas = cache["areas"]
         if len(changed):
             areas[changed] = self._tile_union_areas(changed, {} if shared is None else shared)
-        cache["pieces"] = self.pieces.copy()
+        cache["pieces"], cache["ids"] = self.pieces.copy(), ids    # the copy keeps the ids unique
         return float(areas.sum())
 
     def _tile_union_areas(self, tiles, shared):
@@ -172,9 +197,12 @@ class TiledSets:
 
     def covers(self, l, x, y):
         """Is the point (x, y) in S_l (closed)?"""
-        pt = shapely.Point(x, y)
+        return bool(self.covering_cones(x, y)[l])
+
+    def covering_cones(self, x, y):
+        """Per l: is the point (x, y) in S_l (closed)? One vectorised test for all l."""
         t = self.tiling.overlapping((x, y, x, y))
-        return bool(np.any(shapely.covers(self.pieces[l, t], pt)))
+        return np.any(shapely.covers(self.pieces[:, t], shapely.Point(x, y)), axis=1)
 
     def set_of(self, l):
         """S_l as one geometry: a GeometryCollection of its non-empty pieces."""
