@@ -184,3 +184,20 @@ def test_score_by_hand_eq27():
     assert j == pytest.approx(np.array([[0.5147513, 13.2218808], [0.4912232, 12.4977682]]), abs=1e-5)
     assert planner._best_leaf(leaves, cones, points) == 0
     assert planner._best_leaf(leaves[::-1], cones, points) == 1
+
+
+def test_a_prepared_candidate_tree_gives_the_same_plans():
+    """Agent.prepare() (the agent node's work while it waits for its neighbours)
+    changes no plan: a mission whose agents prepare before every plan is step
+    for step the mission whose agents do not."""
+    from uav_search_tools.runner import Mission, MissionParams, paper_scenario
+    plain, prepared = (Mission(paper_scenario(2), MissionParams(duration=40.0)) for _ in range(2))
+    for agent in prepared.agents.values():
+        def plan(neighbour_plans=(), agent=agent, unprepared=agent.plan):
+            agent.prepare()
+            return unprepared(neighbour_plans)
+        agent.plan = plan
+    for _ in range(plain.steps):
+        assert plain.step() == prepared.step()
+    trees = [a.planner._tree for a in prepared.agents.values()]
+    assert all(len(t) > 1 and all(node[1] is not None for key, node in t.items() if key != "root") for t in trees)

@@ -74,6 +74,12 @@ class Agent:
     def fuse(self, estimate):
         self.estimator.fuse(estimate)
 
+    def prepare(self):
+        """Work of the next ``plan`` that needs neither the neighbours' estimates
+        nor their plans (the SM-MPC's candidate tree), done while waiting for them."""
+        if hasattr(self.planner, "prepare"):
+            self.planner.prepare(self.state)
+
     def plan(self, neighbour_plans=()):
         """u_{i,k:k+h-1} given the plans [(start_state, inputs)] of lower-id neighbours."""
         return self.planner.plan(self.state, self.estimator.unexplored, neighbour_plans)

@@ -184,6 +184,7 @@ class AgentNode(Node):
         self._publish_signed(self.pub_estimate, estimate_msg(self.uav_id, self.step, self.agent.estimate(),
                                                              msg.header.stamp, self.encoder), "estimate")
         self.mark("estimate_out")
+        self.agent.prepare()                # the planner's work that waits for no neighbour
         self.deadline = time.monotonic() + self.step_timeout()
         self.progress()
 

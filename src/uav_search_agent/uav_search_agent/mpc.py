@@ -163,6 +163,7 @@ class SmMpcPlanner:
         self.orient = np.array([c.orientation for c in cones])
         self.levels = [tuple(float(v) * dynamics.input_bound for v in lv) for lv in params.input_levels]
         self._argmax = {}
+        self._tree, self._root = {}, None         # the candidate tree of prepare()
 
     def seen_cells(self, state):
         """Keys cone * ncells + cell of the raster cells in F_{i,l}(state), all l."""
@@ -222,7 +223,7 @@ class SmMpcPlanner:
         """(sequence, end state, areas) for every sequence of U_0 x ... x U_{h-1};
         areas[l] = phi(Xbar^P_l cap union_kappa F_{i,l}(x^P_{k+kappa})), the first
         term of eq. (27), with Xbar^P the flat raster ``flat``."""
-        leaves = []
+        leaves, self._root = [], state
         if not self._live_near(state, flat):       # nothing to see: every area is 0
             self._unseen = None
             self._search(state, (), np.zeros(len(self.cones)), leaves)
@@ -243,14 +244,44 @@ class SmMpcPlanner:
         grid = flat.reshape(len(self.cones), r.ny, r.nx)
         return bool(grid[:, max(j - cells, 0):max(j + cells + 1, 0), max(i - cells, 0):max(i + cells + 1, 0)].any())
 
+    def prepare(self, state):
+        """Expand the tree of candidate states from ``state`` and the raster cells
+        each one's footprint sees, ahead of ``plan``: neither depends on the
+        unexplored sets or on the neighbours' plans, so an agent does this while it
+        waits for them (the plan chain of Sec. V then only scores). ``plan`` from
+        the same state uses it; from any other it expands as it goes."""
+        self._root = state
+        self._expand_all(state, ())
+
+    def _expand_all(self, state, prefix):
+        children, _ = self._children(state, prefix, with_cells=True)
+        if len(prefix) + 1 < self.params.horizon:
+            for c, u in enumerate(self.levels[len(prefix)]):
+                self._expand_all(children[c], prefix + (u,))
+
+    def _children(self, state, prefix, with_cells):
+        """(children states, their seen cells or None) of the node ``prefix`` of the
+        tree rooted at ``_root``, remembered until the root changes."""
+        if self._tree.get("root") is not self._root:
+            self._tree = {"root": self._root}
+        node = self._tree.get(prefix)
+        if node is None:
+            node = self._tree[prefix] = [[step(state, u, self.dynamics) for u in self.levels[len(prefix)]], None]
+        if with_cells and node[1] is None:
+            node[1] = [self.seen_cells(c) for c in node[0]]
+        return node
+
     def _search(self, state, prefix, area, leaves):
         """Depth-first over U_0 x ... x U_{h-1}, collecting (sequence, end state,
         areas): ``area`` is phi of the cells of Xbar^P_l seen along the prefix (the
         union in eq. 27), per cone. The children of a node are scored together."""
         depth = len(prefix)
         levels, last = self.levels[depth], depth + 1 == self.params.horizon
-        children = [step(state, u, self.dynamics) for u in levels]
-        new, grown = self._new_cells(children, area, split=not last)
+        children, keys = self._children(state, prefix, with_cells=self._unseen is not None)
+        if self._unseen is None:                   # nothing within reach: every area stays 0
+            new, grown = [None] * len(levels), area + np.zeros((len(levels), len(self.cones)))
+        else:
+            new, grown = self._new_cells(keys, area, split=not last)
         for c, u in enumerate(levels):
             if last:
                 leaves.append((prefix + (u,), children[c], grown[c]))
@@ -261,13 +292,10 @@ class SmMpcPlanner:
                 self._search(children[c], prefix + (u,), grown[c], leaves)
                 self._unseen[new[c]] = True
 
-    def _new_cells(self, states, area, split=True):
-        """Per state: the cells its footprint sees that are still in ``_unseen``
-        (if ``split``), and ``area`` grown by their measure per cone."""
-        ncell, count = self.raster.nx * self.raster.ny, len(self.cones)
-        if self._unseen is None:
-            return [None] * len(states), area + np.zeros((len(states), count))
-        keys = [self.seen_cells(s) for s in states]
+    def _new_cells(self, keys, area, split=True):
+        """Per state (its seen cells ``keys``): the cells its footprint sees that are
+        still in ``_unseen`` (if ``split``), and ``area`` grown by their measure per cone."""
+        ncell, count, states = self.raster.nx * self.raster.ny, len(self.cones), keys
         cells = np.concatenate(keys)
         owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])
         fresh = self._unseen[cells]
