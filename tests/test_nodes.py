@@ -128,6 +128,28 @@ def bad_estimates(good):
     variant("outside the region", lambda m: setattr(m.unexplored_sets[2], "wkb",
                                                      array.array("B", __import__("shapely").to_wkb(box(-500, 0, 10, 10)))))
     variant("exceeds", lambda m: setattr(m.unexplored_sets[2], "wkb", array.array("B", b"\x01" * (2 << 20))))
+    variant("a full estimate with a base step or a piece list", lambda m: setattr(m, "pieces", [3]))
+    variant("state digest of 15 bytes", lambda m: setattr(m, "state_digest", list(m.state_digest[:15])))
+    return out
+
+
+def bad_deltas(good):
+    """Malformed delta variants of a good full SharedEstimate (every piece of cone 1 listed), with their reasons."""
+    import copy
+    out = []
+
+    def variant(reason, change):
+        m = copy.deepcopy(good)
+        m.full, m.base_step, m.pieces = False, m.step - 1, list(range(36))
+        m.unexplored_sets = [m.unexplored_sets[0]] + [type(m.unexplored_sets[0])() for _ in range(7)]
+        change(m)
+        out.append((reason, m))
+
+    variant("outside [0, 287]", lambda m: setattr(m, "pieces", list(range(35)) + [288]))
+    variant("not strictly increasing", lambda m: setattr(m, "pieces", [0] + list(range(35))))
+    variant("not before the estimate's step", lambda m: setattr(m, "base_step", m.step + 1))
+    variant("state digest of 0 bytes", lambda m: setattr(m, "state_digest", []))
+    variant("outside the tiles listed", lambda m: setattr(m, "pieces", list(range(1, 36))))
     return out
 
 
@@ -159,7 +181,7 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         k = agent.step
         good = mc.estimate_msg(2, k, g.agents[2].agent.estimate())
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
-        for reason, m in bad_estimates(good):
+        for reason, m in bad_estimates(good) + bad_deltas(good):
             n = sum(agent.rejections.counts.values())
             agent.on_estimate(signed(keystore, m.sender_id if m.sender_id <= 8 else 2, m, "estimate", m.step))
             assert sum(agent.rejections.counts.values()) == n + 1 and last()[0] == "estimate"
@@ -270,7 +292,8 @@ def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path, keystore):
         for r in rows:
             shared = watch.latest[r["uav"]]
             assert r["step"] == 7 and r["violations"] == 0
-            assert r["area_per_cone"] == [s.area for s in shared.unexplored_sets]
+            whole = shapely.area(g.world.mirrors.mirrors[r["uav"]][1]).sum(axis=1)     # rebuilt from the deltas
+            assert np.allclose(r["area_per_cone"], whole, rtol=1e-12)
             assert r["targets"] == sorted(t.target_id for t in shared.targets)
         assert np.allclose(np.mean([r["area_per_cone"] for r in rows], axis=0),
                            g.world.records[-1]["unexplored_area_per_cone"])

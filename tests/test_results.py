@@ -156,7 +156,8 @@ def glob_summaries(out):
 def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     from rclpy.serialization import deserialize_message
     from uav_search_agent.ros_codec import SetDecoder
-    from uav_search_agent.ros_messages import estimate_from_msg
+    from uav_search_agent.estimate_delta import DeltaReceiver
+    from uav_search_agent.ros_messages import delta_from_msg
     from uav_search_msgs.msg import SharedEstimate
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load, read_jsonl
@@ -182,10 +183,14 @@ def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     for _ in range(8):
         mission.step()
     held = mission.last_shared[3]
-    raw = next(raw for topic, _, _, raw in recording.read_messages(bag, {"/uav3/outbox/estimate"})
-               if deserialize_message(raw, SharedEstimate).step == 7)
     tiling = held.unexplored.tiling
-    got = estimate_from_msg(deserialize_message(raw, SharedEstimate), tiling, 8, SetDecoder(tiling.region))
+    mirror, decoder = DeltaReceiver(tiling, 8), SetDecoder(tiling.region)
+    for _, _, _, raw in recording.read_messages(bag, {"/uav3/outbox/estimate"}):     # the deltas, in order
+        m = deserialize_message(raw, SharedEstimate)
+        got, whole = mirror.receive(3, delta_from_msg(m, tiling, 8, decoder))
+        if m.step == 7:
+            break
+    assert whole and m.step == 7
     assert np.all(shapely.equals_exact(got.unexplored.pieces, held.unexplored.pieces, 0.0))
     assert sorted(got.targets) == sorted(held.targets)
     assert all(got.targets[j].equals_exact(held.targets[j], 0.0) for j in held.targets)

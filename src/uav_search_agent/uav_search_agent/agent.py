@@ -1,13 +1,14 @@
 """One UAV's search agent, ROS-free: estimator + planner behind one object.
 
 The in-process runner and the ROS node both drive an Agent the same way:
-observe -> share estimate -> fuse neighbours' estimates -> plan.
+observe -> share estimate (a delta, estimate_delta.py) -> fuse neighbours' estimates -> plan.
 """
 from dataclasses import dataclass, field
 
 from .cones import paper_cones
 from .cover import CoverParams, CoverPlanner
 from .dynamics import DynamicsParams
+from .estimate_delta import DeltaReceiver, DeltaSender, SharingParams
 from .estimator import EstimatorParams, SetMembershipEstimator
 from .lawnmower import LawnmowerParams, LawnmowerPlanner
 from .mpc import MpcParams, SmMpcPlanner
@@ -24,6 +25,7 @@ class AgentParams:
     mpc: MpcParams = field(default_factory=MpcParams)
     lawnmower: LawnmowerParams = field(default_factory=LawnmowerParams)
     cover: CoverParams = field(default_factory=CoverParams)
+    sharing: SharingParams = field(default_factory=SharingParams)
     planner: str = "mpc"
 
     def validate(self):
@@ -33,6 +35,7 @@ class AgentParams:
         self.mpc.validate()
         self.lawnmower.validate()
         self.cover.validate()
+        self.sharing.validate()
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         return self
@@ -57,6 +60,9 @@ class Agent:
             self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
                                             params.dynamics, self.geometry, params.seeker, params.lawnmower)
         self.state = None
+        self.sender = DeltaSender(params.sharing)
+        self.receiver = DeltaReceiver(self.estimator.tiling, self.cone_count, params.estimator.max_vertices,
+                                      params.estimator.simplify_tolerance)
 
     @property
     def cone_count(self):
@@ -70,6 +76,14 @@ class Agent:
 
     def estimate(self):
         return self.estimator.snapshot()
+
+    def share(self, step, neighbours):
+        """The EstimateDelta to broadcast at ``step`` to the UAVs in range (estimate_delta)."""
+        return self.sender.share(step, self.estimator.snapshot(), neighbours)
+
+    def receive(self, sender, delta):
+        """The estimate to fuse of a neighbour's EstimateDelta (its whole state, or over a gap the pieces sent)."""
+        return self.receiver.receive(sender, delta)[0]
 
     def fuse(self, estimate):
         self.estimator.fuse(estimate)

@@ -5,7 +5,7 @@ Topics (relative to the node's namespace, /uav<id> by convention):
   sub inbox/estimate    uav_search_msgs/SharedEstimate  neighbours' estimates, relayed in range
   sub inbox/plan        uav_search_msgs/PlannedInputs   neighbours' plans, relayed in range
   sub /world/mission    uav_search_msgs/MissionState    latched: the UAV model to check, the end
-  pub outbox/estimate   uav_search_msgs/SharedEstimate  this UAV's atomic estimate
+  pub outbox/estimate   uav_search_msgs/SharedEstimate  this UAV's atomic estimate (a delta: estimate_delta.py)
   pub outbox/plan       uav_search_msgs/PlannedInputs   this UAV's input sequence
   pub control           uav_search_msgs/ControlCommand  the first input, to the world
   pub estimate_summary  uav_search_msgs/EstimateSummary what it knows, readable (while subscribed)
@@ -48,7 +48,7 @@ from .rejections import RejectionLog
 from .ros_codec import MessageError, SetDecoder, SetEncoder
 from .ros_main import run
 from .ros_markers import estimate_markers
-from .ros_messages import (Limits, control_msg, detections_from_msg, estimate_from_msg, estimate_msg,
+from .ros_messages import (Limits, control_msg, delta_from_msg, detections_from_msg, estimate_msg,
                            estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg)
 from .ros_params import declare_all
 from .ros_qos import STEP, latched
@@ -179,8 +179,9 @@ class AgentNode(Node):
         self.last_observation = msg
         self.estimates, self.plans = early_e, early_p
         self.agent.observe(state, detections)
-        self._publish_signed(self.pub_estimate, estimate_msg(self.uav_id, self.step, self.agent.estimate(),
-                                                             msg.header.stamp, self.encoder), "estimate")
+        delta = self.agent.share(self.step, neighbours)
+        self._publish_signed(self.pub_estimate, estimate_msg(self.uav_id, self.step, delta, msg.header.stamp,
+                                                             self.encoder), "estimate")
         self.deadline = time.monotonic() + self.step_timeout()
         self.progress()
 
@@ -202,11 +203,12 @@ class AgentNode(Node):
         try:
             sender, step = int(msg.sender_id), int(msg.step)
             self._check_sender("estimate", sender, step)
-            est = estimate_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.decoder,
-                                    self.agent.params.estimator.max_vertices,
-                                    self.agent.params.estimator.simplify_tolerance, self.bounds)
+            delta = delta_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.decoder,
+                                   self.agent.params.estimator.max_vertices,
+                                   self.agent.params.estimator.simplify_tolerance, self.bounds)
         except MessageError as exc:
             return self.reject("estimate", str(exc), int(msg.sender_id))
+        est = self.agent.receive(sender, delta)        # the sender's whole state, or over a gap the pieces sent
         if info:
             self.delivery_ms.append((time.time_ns() - info["source_timestamp"]) / 1e6)
         if self.step is not None and (step < self.step or (step == self.step and self.fused)):
@@ -283,7 +285,7 @@ class AgentNode(Node):
     # --- the end ---------------------------------------------------------------------
     def stats(self):
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
-                "waits_timed_out": self.waits_timed_out, "delivery_latency_ms": figures_ms(self.delivery_ms),
+                "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.receiver.gaps, "delivery_latency_ms": figures_ms(self.delivery_ms),
                 "rejections": self.rejections.summary()}
 
     def before_exit(self):

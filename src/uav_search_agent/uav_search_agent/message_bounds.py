@@ -22,6 +22,8 @@ from dataclasses import dataclass, fields
 import math
 import numbers
 
+import numpy as np
+
 STATE_FIELDS = ("x", "y", "z", "flight_path_angle", "heading", "yaw_rate", "yaw_rate_derivative")
 
 
@@ -192,3 +194,28 @@ def check_message_bytes(size, bounds):
 def check_vertex_count(count, bounds):
     """The vertex count of one PolygonSet, at most max_set_vertices."""
     return _count("vertex count", count, bounds.max_set_vertices)
+
+
+def check_base_step(base, step):
+    """A delta estimate's base step: an integer before its own ``step``."""
+    b = _count("base step", base, 2**63)
+    if not b < step:
+        raise OutOfBounds(f"base step {b} is not before the estimate's step {_fmt(step)}")
+    return b
+
+
+def check_piece_index(index, size):
+    """A delta's piece list (flat indices l * T + t) as an int array: at most ``size``
+    entries, each in [0, size), strictly increasing (no repeats)."""
+    _capped_len("piece indices", index, size, "pieces")
+    out = np.array([_count("piece index", i, size - 1) for i in index], dtype=np.int64)
+    if len(out) > 1 and not np.all(np.diff(out) > 0):
+        raise OutOfBounds("piece indices are not strictly increasing (repeated or out of order)")
+    return out
+
+
+def check_digest(digest, length):
+    """A state digest: exactly ``length`` bytes."""
+    if len(digest) != length:
+        raise OutOfBounds(f"state digest of {len(digest)} bytes, expected {length}")
+    return bytes(digest)

@@ -114,6 +114,9 @@ AGENT_DOCS = {
     "cover.lookahead_candidates": Doc("passes ranked with their best successor", "", 1, 1000),
     "cover.plan_steps": Doc("inputs in the shared plan (at most bounds.max_inputs)", "", 1, 64),
     "cover.margin": Doc("the lanes' tracking margin (as lawnmower.margin)", "m", 0.0, 1000.0),
+    "sharing.full_every": Doc("a full estimate at least every so many steps (else only the pieces changed since "
+                              "the neighbours last heard: docs/model.md, delta estimates); 1: always full", "steps",
+                              1, 100000),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0, 10.0),
 }
 

@@ -93,10 +93,12 @@ class TiledSets:
         self._store(rows, cols, shapely.difference(self.pieces[rows, cols], cut))
 
     def intersect(self, other):
-        """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both are skipped."""
+        """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both, and pieces
+        where O_l is the whole tile (every piece lies in its tile), are skipped."""
         if other.tiling != self.tiling or len(other) != len(self):
             raise ValueError("cannot intersect sets on different tilings or cone counts")
         same = shapely.equals_exact(self.pieces, other.pieces, 0.0)
+        same |= shapely.equals_exact(other.pieces, self.tiling.boxes[None, :], 0.0)
         rows, cols = np.nonzero(~same)
         if len(rows):
             self._store(rows, cols, shapely.intersection(self.pieces[rows, cols], other.pieces[rows, cols]))

@@ -83,6 +83,7 @@
       plan_steps: 64
       margin: 2.0
       straight_tolerance: 0.02
+    sharing: {full_every: 20}
     planner: mpc
     uav_id: 1
     fleet: [1, 2, 3, 4]

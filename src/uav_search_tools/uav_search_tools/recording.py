@@ -10,6 +10,8 @@ import os
 
 import numpy as np
 
+from uav_search_agent.estimator import EstimatorParams
+
 
 WORLD_TOPICS = (("/clock", "rosgraph_msgs/msg/Clock"),
                 ("/world/communication_graph", "uav_search_msgs/msg/CommunicationGraph"),
@@ -98,7 +100,7 @@ def topic_counts(path):
         return {c.topic: c.msgcount for c in reader.connections}
 
 
-def load_recording(path, sets_steps=None):
+def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size):
     """The fields of a MissionData (mission_data.load builds it) from a recording: region, obstacles and targets from the ground
     truth, metrics and tracks per step, and each UAV's shared estimate (decoded
     at the steps in ``sets_steps`` or where it is true if it is a function, at
@@ -120,7 +122,8 @@ def load_recording(path, sets_steps=None):
         raise ValueError(f"{path}: no /world/ground_truth messages, cannot draw the map")
     first = truth[min(truth)]
     region = tuple(float(v) for v in first.region)
-    decoder = SetDecoder(region)
+    tiling = Tiling(region, tile_size)
+    decoder = SetDecoder(region, tiling)
     records, sets = [], {}
     for k in sorted(metrics):
         rec = metrics_from_msg(metrics[k])
@@ -132,18 +135,20 @@ def load_recording(path, sets_steps=None):
         sets_steps = {max(metrics)} if metrics else set()
     truth_ids = {int(t.target_id) for t in first.targets}
     detected_at = {}
+    mirrors = None
     for i, raws in sorted(estimates.items()):
-        for raw in raws:
+        for raw in raws:            # in the order published: each UAV's deltas rebuild its whole state
             m = store.deserialize_cdr(raw, "uav_search_msgs/msg/SharedEstimate")
             k = int(m.step)
             detected_at.setdefault(k, set()).update(int(t.target_id) for t in m.targets)
-            if sets_steps is None or (sets_steps(k) if callable(sets_steps) else k in sets_steps):
-                try:
-                    sets.setdefault(k, {})[i] = {
-                        "targets": {int(t.target_id): decoder.geometry(t.set) for t in m.targets},
-                        "unexplored": [decoder.geometry(p) for p in m.unexplored_sets]}
-                except MessageError:
-                    continue
+            try:
+                mirrors = mirrors or DeltaReceiver(tiling, len(m.unexplored_sets))
+                est, whole = mirrors.receive(i, delta_from_msg(m, tiling, len(m.unexplored_sets), decoder))
+            except MessageError:
+                continue
+            if whole and (sets_steps is None or (sets_steps(k) if callable(sets_steps) else k in sets_steps)):
+                sets.setdefault(k, {})[i] = {"targets": est.targets,
+                                             "unexplored": [shapely.union_all(row) for row in est.unexplored.pieces]}
     known = set()                     # a UAV never drops a target from its list
     for rec in records:
         known |= detected_at.get(rec["step"], set())

@@ -2,7 +2,9 @@
 
 Per step k, exactly as the distributed system does it:
   1. the world sends each UAV its observation (state, detections, neighbours);
-  2. each agent updates its estimator and shares its atomic estimate;
+  2. each agent updates its estimator and shares its atomic estimate, as a
+     delta (estimate_delta.py: the pieces changed since its neighbours
+     last heard from it, rebuilt by each receiver into the whole estimate);
   3. each agent fuses the estimates of its neighbours in range at step k;
   4. agents plan in order of UAV id, each using the plans of the lower-id
      neighbours in range (eq. 24);
@@ -50,13 +52,14 @@ class Mission:
         self.steps = int(round(params.duration / ap.dynamics.period))
         self.period = ap.dynamics.period
         self.timing = {"estimator": [], "mpc": []}
+        self.estimate_bytes = []                  # per UAV and step: WKB bytes of the sets of its delta estimate
         self.union_caches = {}
         self.estimate_links, self.plan_links = FaultyLinks(params.link), FaultyLinks(params.link)
 
     def step(self):
         """One lockstep period; returns the per-step record."""
         w, k = self.world, self.world.step_index
-        neighbours = w.neighbours()
+        neighbours = self.last_neighbours = w.neighbours()     # in range at step k (tests)
         est_time = {}
         for i, agent in self.agents.items():
             obs = w.observe(i)
@@ -64,14 +67,20 @@ class Mission:
             agent.observe(obs.state, obs.detections)
             est_time[i] = time.perf_counter() - t0
         shared = {i: a.estimate() for i, a in self.agents.items()}
-        self.last_shared = shared                 # what each UAV shared at step k (tests, recordings)
+        self.last_shared = shared                 # each UAV's whole state at step k (tests, recordings)
         record = self.metrics(k, shared)
+        deltas = {}
+        for i, agent in self.agents.items():
+            t0 = time.perf_counter()
+            deltas[i] = agent.share(k, sorted(neighbours[i]))
+            est_time[i] += time.perf_counter() - t0
+            self.estimate_bytes.append(agent.sender.last_bytes)
         for i in self.agents:
             for n in sorted(neighbours[i]):
-                self.estimate_links.submit(k, n, [i], shared[n], "estimate")
-        for r, _, est in self.estimate_links.due(k):
+                self.estimate_links.submit(k, n, [i], deltas[n], "estimate")
+        for r, s, delta in self.estimate_links.due(k):
             t0 = time.perf_counter()
-            self.agents[r].fuse(est)
+            self.agents[r].fuse(self.agents[r].receive(s, delta))
             est_time[r] += time.perf_counter() - t0
         self.timing["estimator"].extend(est_time[i] for i in self.agents)
         plans, inputs = {}, {}

@@ -1,14 +1,15 @@
 """``watch``: a live monitor of a running mission, refreshed in the terminal.
 
 Per UAV: the step of its last shared estimate, the area left per cone
-(phi(Xbar_{i,l}), from the PolygonSet summaries), the targets it lists, its
+(phi(Xbar_{i,l}), from the PolygonSet summaries of a full estimate, or of the
+whole state rebuilt from the deltas: estimate_delta), the targets it lists, its
 neighbours (communication graph), whether it is certified (phi(Xbar_i) <= 0.1% of
 the region, truth.CERTIFY_FRACTION: "yes" when the sum of its per-cone areas is
 under that, "no" when one cone's area is over it, "?" between: the union is
 not in the summaries) and the invariant violations of that estimate against
 the ground truth; under the table, the world's Fig. 5 metrics and certificate.
 Parameters: ``fleet`` (UAV ids), ``rate`` (refreshes per second, wall time),
-``check_invariant`` (decode the latest estimates at each refresh), ``tile_size``
+``check_invariant`` (decode every estimate, rebuilding each UAV's whole state), ``tile_size``
 (the agents' estimator.tile_size), ``clear`` (redraw in place with ANSI codes).
 """
 import sys
@@ -19,7 +20,8 @@ from rclpy.node import Node
 from uav_search_agent.params_io import build
 from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.ros_main import run
-from uav_search_agent.ros_messages import estimate_from_msg
+from uav_search_agent.estimate_delta import DeltaReceiver
+from uav_search_agent.ros_messages import delta_from_msg
 from uav_search_agent.ros_params import declare_all
 from uav_search_agent.ros_qos import monitor
 from uav_search_agent.tiles import Tiling
@@ -64,10 +66,12 @@ class WatchNode(Node):
         self.p = p = build(WatchParams(), declare_all(self, WatchParams(), WATCH_DOCS))
         self.fleet = list(p.fleet)
         self.latest, self.neighbours, self.truth, self.metrics = {}, {}, None, None
-        self.decoder = self.tiling = None
+        self.decoder = self.tiling = self.mirrors = None
+        self.whole = {}                 # UAV -> its whole Estimate at its latest step, or None (a gap)
+        self.early = []                 # (UAV, estimate) heard before the ground truth gave the region
         for i in self.fleet:
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                     lambda m, i=i: self.latest.__setitem__(i, m), QOS)
+                                     lambda m, i=i: self.on_estimate(i, m), QOS)
         self.create_subscription(CommunicationGraph, "/world/communication_graph", self.on_graph, QOS)
         self.create_subscription(GroundTruth, "/world/ground_truth", self.on_truth, QOS)
         self.create_subscription(MissionMetrics, "/world/metrics", lambda m: setattr(self, "metrics", m), QOS)
@@ -84,19 +88,45 @@ class WatchNode(Node):
         if self.tiling is None:
             region = tuple(float(v) for v in m.region)
             self.tiling, self.decoder = Tiling(region, self.p.tile_size), SetDecoder(region)
+            early, self.early = self.early, []
+            for uav, msg in early:          # estimates heard before the region was known
+                self.on_estimate(uav, msg)
         self.truth = [SimpleNamespace(target_id=int(t.target_id), x=t.position.x, y=t.position.y,
                                       detectable_cones=list(t.detectable_cones)) for t in m.targets]
 
-    def violations(self, uav, m):
-        """Invariant violations of UAV ``uav``'s estimate ``m``, None if unknown."""
-        if not self.p.check_invariant or self.truth is None:
-            return None
+    def on_estimate(self, uav, m):
+        """Keep UAV ``uav``'s latest message and, checking the invariant, its whole state
+        (the message applied to this monitor's mirror of that UAV)."""
+        self.latest[uav] = m
+        if not self.p.check_invariant:
+            return
+        if self.tiling is None:
+            self.early = self.early[-100:] + [(uav, m)]
+            return
+        if self.mirrors is None:
+            self.mirrors = DeltaReceiver(self.tiling, len(m.unexplored_sets))
         try:
-            est = estimate_from_msg(m, self.tiling, len(m.unexplored_sets), self.decoder)
+            delta = delta_from_msg(m, self.tiling, len(m.unexplored_sets), self.decoder)
         except MessageError as exc:
             self.get_logger().warning(f"UAV {uav}: estimate not decodable: {exc}")
+            self.whole[uav] = None
+            return
+        est, complete = self.mirrors.receive(uav, delta)
+        self.whole[uav] = est if complete else None
+
+    def violations(self, uav):
+        """Invariant violations of UAV ``uav``'s whole latest estimate, None if unknown."""
+        est = self.whole.get(uav)
+        if not self.p.check_invariant or self.truth is None or est is None:
             return None
         return len(invariant_violations(uav, est, self.truth))
+
+    def areas(self, uav, m):
+        """phi(Xbar_{i,l}) per cone: from a full message's summaries or the whole state, else unknown."""
+        if m.full:
+            return [float(s.area) for s in m.unexplored_sets]
+        est = self.whole.get(uav)
+        return [float(a) for a in est.unexplored.areas()] if est is not None else []
 
     def certified(self, areas):
         """"yes", "no" or "?" from the per-cone areas (see the module docstring)."""
@@ -111,11 +141,11 @@ class WatchNode(Node):
         for i in self.fleet:
             m = self.latest.get(i)
             out.append({"uav": i, "step": int(m.step) if m else None,
-                        "area_per_cone": [float(s.area) for s in m.unexplored_sets] if m else [],
+                        "area_per_cone": self.areas(i, m) if m else [],
                         "targets": sorted(int(t.target_id) for t in m.targets) if m else [],
                         "neighbours": self.neighbours.get(i, []),
-                        "certified": self.certified([float(s.area) for s in m.unexplored_sets]) if m else "?",
-                        "violations": self.violations(i, m) if m else None})
+                        "certified": self.certified(self.areas(i, m)) if m else "?",
+                        "violations": self.violations(i) if m else None})
         return out
 
     def refresh(self):

@@ -16,6 +16,7 @@ from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
 from uav_search_agent.dynamics import DynamicsParams
+from uav_search_agent.estimate_delta import DeltaReceiver
 from uav_search_agent.estimator import EstimatorParams
 from uav_search_agent.message_bounds import MessageBounds
 from uav_search_agent.parameters import uav_model
@@ -23,7 +24,7 @@ from uav_search_agent.params_io import build
 from uav_search_agent.rejections import RejectionLog
 from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.ros_main import run
-from uav_search_agent.ros_messages import Limits, control_from_msg, estimate_from_msg, plan_from_msg
+from uav_search_agent.ros_messages import Limits, control_from_msg, delta_from_msg, plan_from_msg
 from uav_search_agent.ros_params import declare_all
 from uav_search_agent.ros_qos import STEP, latched
 from uav_search_agent.ros_signing import signed_bytes_of, verified
@@ -64,6 +65,8 @@ class WorldNode(Node):
         self.tiling = Tiling(est.region, est.tile_size)
         self.decoder = SetDecoder(est.region, self.tiling)
         self.cone_count = len(ConeGeometry().cones)
+        self.mirrors = DeltaReceiver(self.tiling, self.cone_count, est.max_vertices, est.simplify_tolerance)
+        self.unmeasured = 0               # UAV-steps not measured: the world's mirror of that UAV had a gap
         self.loop = StepLoop(self.ids, self.p.mode, self.p.control_timeout, self.p.start_timeout, time.monotonic())
         self.writer = ResultsWriter(self.p.output_dir, self.scenario)
         self.stats = MissionStats()
@@ -279,12 +282,19 @@ class WorldNode(Node):
 
     # --- metrics and the end ----------------------------------------------------------
     def _decode(self, i, m):
-        """UAV i's relayed estimate as an Estimate (metrics thread), None if rejected."""
+        """UAV i's whole estimate at m.step (metrics thread, in step order): the message
+        applied to the world's mirror of UAV i (estimate_delta). None if rejected, or
+        if the mirror has a gap: the world never measures a partial (shrunk) state."""
         try:
-            return estimate_from_msg(m, self.tiling, self.cone_count, self.decoder)
+            delta = delta_from_msg(m, self.tiling, self.cone_count, self.decoder)
         except MessageError as exc:
             self.reject("estimate", f"UAV {i}: {exc}")
             return None
+        est, complete = self.mirrors.receive(i, delta)
+        if not complete:
+            self.unmeasured += 1
+            return None
+        return est
 
     def _publish_metrics(self, rec):
         self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))
@@ -301,6 +311,7 @@ class WorldNode(Node):
                         "missed_controls_by_uav": {str(i): n for i, n in sorted(self.loop.missed_by_uav.items())},
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
                         "relay_faults": self.relay.counts, "mission_id": self.mission_id,
+                        "unmeasured_estimates": self.unmeasured,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
         if self.metrics.errors:

@@ -1,0 +1,212 @@
+"""Delta estimates, ROS-free: a UAV shares only the pieces of its Xbar_{i,l}
+that changed since its receivers last heard from it (docs/model.md, "Delta
+estimates").
+
+The unexplored sets are TiledSets (tiles.py): pieces[l, t] = Xbar_{i,l} cap
+tile_t, immutable and in normal form, so "unchanged" is exact. At step k a
+sender shares an EstimateDelta: its whole target list L_i with every X_{i,j}
+(small, and it keeps the estimate atomic), the pieces (l, t) that changed
+after a base step b, and a digest of its whole Xbar_i at k. A receiver whose
+mirror of the sender holds the sender's state at a step v >= b rebuilds the
+sender's exact state at k (every piece not sent is unchanged since b) and
+fuses it as a full estimate (eqs. 19-20): the same sets, bit for bit. Over a
+gap (loss, a restart, a digest that disagrees) it fuses only the pieces sent,
+the other tiles taken whole: each piece is Xbar_{i,l} cap tile_t of the
+sender's valid estimate at k, so this is a superset of that estimate and the
+fusion stays sound; the mirror is repaired by the next full estimate.
+
+Choice of b (DeltaSender.share): the oldest of the last steps at which each
+current neighbour was in range (it then received the sender's state), or a
+full estimate when a neighbour was never in range, or that step is more
+than ``full_every`` steps back; and a full one every ``full_every`` steps.
+"""
+from dataclasses import dataclass
+import hashlib
+
+import numpy as np
+import shapely
+
+from .estimator import Estimate
+from .tiles import TiledSets
+
+DIGEST_BYTES = 16
+
+
+@dataclass(frozen=True)
+class SharingParams:
+    full_every: int = 20        # steps: a full estimate at least this often (1: always full, as before deltas)
+
+    def validate(self):
+        if isinstance(self.full_every, bool) or not isinstance(self.full_every, int) or self.full_every < 1:
+            raise ValueError(f"sharing.full_every must be an integer >= 1, got {self.full_every!r}")
+        return self
+
+
+@dataclass
+class EstimateDelta:
+    """What a UAV shares at ``step``: L_i with each X_{i,j}, the pieces at the flat
+    indices ``index`` (l * T + t, increasing) of its Xbar_i, and the digest of the
+    whole Xbar_i (``shape`` = (L, T)). ``base`` None: a full estimate (every piece); otherwise every
+    piece not sent is unchanged since step ``base``."""
+
+    step: int
+    targets: dict
+    base: object
+    index: np.ndarray
+    pieces: np.ndarray
+    digest: bytes
+    shape: tuple                # (L, T): cones and tiles of the sender's TiledSets
+
+    @property
+    def full(self):
+        return self.base is None
+
+
+class PieceDigests:
+    """blake2b of each piece's ISO WKB (2-D, little endian: the bytes on the wire),
+    remembered by identity (pieces are immutable); the state digest is the
+    blake2b of the per-piece digests in (l, t) order. An empty piece digests as
+    no bytes (it is not sent)."""
+
+    def __init__(self):
+        self._known = {}
+
+    def wkb_bytes(self, pieces):
+        """Bytes of the ISO WKB of ``pieces`` (each digested before by ``state``)."""
+        return sum(self._known[id(g)][2] for g in pieces)
+
+    def state(self, pieces):
+        flat = pieces.ravel()
+        known = {}
+        for g in flat:
+            e = self._known.get(id(g))
+            if e is not None and e[0] is g:
+                known[id(g)] = e
+        new = list({id(g): g for g in flat if id(g) not in known}.values())
+        if new:
+            geoms = np.array(new, dtype=object)
+            wkbs = shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")
+            wkbs[shapely.is_empty(geoms)] = b""        # every empty set is one set, whatever its type
+            for g, b in zip(new, wkbs):
+                known[id(g)] = (g, hashlib.blake2b(b, digest_size=DIGEST_BYTES).digest(), len(b))
+        self._known = known
+        return hashlib.blake2b(b"".join(known[id(g)][1] for g in flat), digest_size=DIGEST_BYTES).digest()
+
+
+def wkb_bytes(geoms):
+    """Bytes of the ISO WKB of ``geoms`` (what the sets of a message weigh)."""
+    geoms = np.array(list(geoms), dtype=object)
+    return int(sum(map(len, shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")))) if len(geoms) else 0
+
+
+def full_delta(step, estimate, digests=None):
+    """The full EstimateDelta of a whole Estimate (every piece)."""
+    pieces = estimate.unexplored.pieces
+    return EstimateDelta(step=int(step), targets=dict(estimate.targets), base=None, index=np.arange(pieces.size),
+                         pieces=pieces.ravel().copy(), digest=(digests or PieceDigests()).state(pieces),
+                         shape=pieces.shape)
+
+
+class DeltaSender:
+    """One UAV's side: what changed, since when, and which base its neighbours hold."""
+
+    def __init__(self, params=SharingParams(), digests=None):
+        self.params = params.validate()
+        self.digests = digests or PieceDigests()
+        self._last = None               # the pieces shared at the previous step
+        self._changed_at = None         # (L, T): the last step at which each piece changed
+        self._first = None              # this life's first step (a restart starts a new life)
+        self._heard = {}                # neighbour -> last step it was in range
+        self.last_bytes = 0             # WKB bytes of the sets of the last delta shared
+
+    def share(self, step, estimate, neighbours):
+        """The EstimateDelta of ``estimate`` (the state after this step's
+        observation) for the UAVs in range at ``step``."""
+        pieces = estimate.unexplored.pieces
+        self._track(step, pieces)
+        base = self.base(step, neighbours)
+        for n in neighbours:
+            self._heard[n] = step
+        if base is None:
+            index = np.arange(pieces.size)
+        else:
+            index = np.flatnonzero(self._changed_at.ravel() > base)
+        delta = EstimateDelta(step=int(step), targets=dict(estimate.targets), base=base, index=index,
+                              pieces=pieces.ravel()[index], digest=self.digests.state(pieces), shape=pieces.shape)
+        self.last_bytes = self.digests.wkb_bytes(delta.pieces) + wkb_bytes(delta.targets.values())
+        return delta
+
+    def base(self, step, neighbours):
+        """b, or None for a full estimate (module docstring)."""
+        every = self.params.full_every
+        if every == 1 or (step - self._first) % every == 0:
+            return None
+        heard = [self._heard.get(n) for n in neighbours]
+        if any(h is None for h in heard):
+            return None
+        base = min(heard, default=step - 1)
+        return None if step - base > every else base
+
+    def _track(self, step, pieces):
+        if self._last is None:
+            self._first, self._changed_at = step, np.full(pieces.shape, step, dtype=np.int64)
+        else:
+            moved = np.fromiter((a is not b for a, b in zip(pieces.ravel(), self._last.ravel())), bool, pieces.size)
+            moved = moved.reshape(pieces.shape)
+            moved[moved] = ~shapely.equals_exact(pieces[moved], self._last[moved], 0.0)
+            self._changed_at[moved] = step
+        self._last = pieces.copy()
+
+
+class DeltaReceiver:
+    """A receiver's mirrors, one per sender: (step, pieces) of the sender's
+    state at that step, or absent (never heard, or a gap since)."""
+
+    def __init__(self, tiling, cone_count, max_vertices=250, tolerance=0.25, digests=None):
+        self.tiling, self.cone_count = tiling, cone_count
+        self.max_vertices, self.tolerance = max_vertices, tolerance
+        self.digests = digests or PieceDigests()
+        self.mirrors = {}
+        self.gaps = 0                   # deltas that could not be applied (fused partially)
+
+    def receive(self, sender, delta):
+        """(Estimate to fuse, complete): the sender's whole state at delta.step if
+        the mirror covers the base, else the pieces sent with whole tiles elsewhere."""
+        mirror = self.mirrors.get(sender)
+        if mirror is not None and delta.step <= mirror[0]:
+            return self._partial(delta), False           # late or repeated: its own pieces are still valid
+        if delta.full:
+            pieces = self._shape(delta.pieces)
+        elif mirror is not None and mirror[0] >= delta.base:
+            pieces = mirror[1].copy()
+            pieces.flat[delta.index] = delta.pieces
+        else:
+            return self._gap(sender, delta)
+        if self.digests.state(pieces) != delta.digest:
+            return self._gap(sender, delta)
+        self.mirrors[sender] = (delta.step, pieces)
+        return self._estimate(delta.targets, pieces.copy()), True
+
+    def _gap(self, sender, delta):
+        self.mirrors.pop(sender, None)
+        self.gaps += 1
+        return self._partial(delta), False
+
+    def _partial(self, delta):
+        pieces = np.tile(self.tiling.boxes, (self.cone_count, 1))
+        pieces.flat[delta.index] = delta.pieces
+        return self._estimate(delta.targets, pieces)
+
+    def _shape(self, flat):
+        out = np.empty((self.cone_count, len(self.tiling)), dtype=object)
+        out.flat[:] = flat
+        return out
+
+    def _estimate(self, targets, pieces):
+        return Estimate(targets=dict(targets), unexplored=TiledSets(self.tiling, pieces, self.max_vertices,
+                                                                    self.tolerance))
+
+    def complete(self, sender, step):
+        """Does this receiver hold the sender's whole state at ``step``?"""
+        mirror = self.mirrors.get(sender)
+        return mirror is not None and mirror[0] == step
