@@ -104,8 +104,14 @@ def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size)
     """The fields of a MissionData (mission_data.load builds it) from a recording: region, obstacles and targets from the ground
     truth, metrics and tracks per step, and each UAV's shared estimate (decoded
     at the steps in ``sets_steps`` or where it is true if it is a function, at
-    the last step for "last", or at every step for None) as its sets."""
+    the last step for "last", or at every step for None) as its sets: each UAV's
+    deltas applied in order rebuild its whole state (``tile_size``: the agents'
+    estimator.tile_size); a step over a gap is left out."""
+    import shapely
+    from uav_search_agent.estimate_delta import DeltaReceiver
     from uav_search_agent.ros_codec import MessageError, SetDecoder
+    from uav_search_agent.ros_messages import delta_from_msg
+    from uav_search_agent.tiles import Tiling
     from uav_search_world.ros_messages import metrics_from_msg
     store = typestore()
     truth, metrics, estimates = {}, {}, {}
