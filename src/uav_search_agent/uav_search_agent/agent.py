@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from .cones import paper_cones
 from .cover import CoverParams, CoverPlanner
 from .dynamics import DynamicsParams
-from .estimate_delta import DeltaReceiver, DeltaSender, SharingParams
+from .estimate_delta import DeltaReceiver, DeltaSender, PieceDigests, SharingParams
 from .estimator import EstimatorParams, SetMembershipEstimator
 from .lawnmower import LawnmowerParams, LawnmowerPlanner
 from .mpc import MpcParams, SmMpcPlanner
@@ -60,9 +60,10 @@ class Agent:
             self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
                                             params.dynamics, self.geometry, params.seeker, params.lawnmower)
         self.state = None
-        self.sender = DeltaSender(params.sharing)
+        digests = PieceDigests()
+        self.sender = DeltaSender(params.sharing, digests)
         self.receiver = DeltaReceiver(self.estimator.tiling, self.cone_count, params.estimator.max_vertices,
-                                      params.estimator.simplify_tolerance)
+                                      params.estimator.simplify_tolerance, digests)
 
     @property
     def cone_count(self):

@@ -64,39 +64,43 @@ class EstimateDelta:
 
 class PieceDigests:
     """blake2b of each piece's ISO WKB (2-D, little endian: the bytes on the wire),
-    remembered by identity (pieces are immutable); the state digest is the
+    remembered by identity (pieces are immutable and kept alive while remembered,
+    so an id is never reused under an entry; at most ``capacity``, then the
+    memory starts afresh); the state digest is the
     blake2b of the per-piece digests in (l, t) order. An empty piece digests as
     no bytes (it is not sent)."""
 
-    def __init__(self):
-        self._known = {}
+    def __init__(self, capacity=20000):
+        self.capacity = capacity
+        self._digest, self._size, self._alive = {}, {}, {}      # by id: digest, WKB bytes, the piece itself
 
     def wkb_bytes(self, pieces):
         """Bytes of the ISO WKB of ``pieces`` (each digested before by ``state``)."""
-        return sum(self._known[id(g)][2] for g in pieces)
+        return sum(map(self._size.__getitem__, map(id, pieces)))
 
     def state(self, pieces):
         flat = pieces.ravel()
-        known = {}
-        for g in flat:
-            e = self._known.get(id(g))
-            if e is not None and e[0] is g:
-                known[id(g)] = e
-        new = list({id(g): g for g in flat if id(g) not in known}.values())
-        if new:
-            geoms = np.array(new, dtype=object)
+        if len(self._digest) > self.capacity:
+            self._digest, self._size, self._alive = {}, {}, {}
+        ids = list(map(id, flat))
+        missing = set(ids).difference(self._digest)
+        if missing:
+            new = {i: g for i, g in zip(ids, flat) if i in missing}
+            geoms = np.array(list(new.values()), dtype=object)
             wkbs = shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")
             wkbs[shapely.is_empty(geoms)] = b""        # every empty set is one set, whatever its type
-            for g, b in zip(new, wkbs):
-                known[id(g)] = (g, hashlib.blake2b(b, digest_size=DIGEST_BYTES).digest(), len(b))
-        self._known = known
-        return hashlib.blake2b(b"".join(known[id(g)][1] for g in flat), digest_size=DIGEST_BYTES).digest()
+            for (i, g), b in zip(new.items(), wkbs):
+                self._digest[i] = hashlib.blake2b(b, digest_size=DIGEST_BYTES).digest()
+                self._size[i], self._alive[i] = len(b), g
+        return hashlib.blake2b(b"".join(map(self._digest.__getitem__, ids)), digest_size=DIGEST_BYTES).digest()
 
 
 def wkb_bytes(geoms):
     """Bytes of the ISO WKB of ``geoms`` (what the sets of a message weigh)."""
     geoms = np.array(list(geoms), dtype=object)
-    return int(sum(map(len, shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")))) if len(geoms) else 0
+    if not len(geoms):
+        return 0
+    return int(sum(map(len, shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso"))))
 
 
 def full_delta(step, estimate, digests=None):
@@ -123,7 +127,7 @@ class DeltaSender:
         """The EstimateDelta of ``estimate`` (the state after this step's
         observation) for the UAVs in range at ``step``."""
         pieces = estimate.unexplored.pieces
-        self._track(step, pieces)
+        self._track(step, estimate.unexplored)
         base = self.base(step, neighbours)
         for n in neighbours:
             self._heard[n] = step
@@ -147,15 +151,18 @@ class DeltaSender:
         base = min(heard, default=step - 1)
         return None if step - base > every else base
 
-    def _track(self, step, pieces):
-        if self._last is None:
+    def _track(self, step, unexplored):
+        """Mark the pieces that differ from the last step's (a new object that is
+        equal bit for bit is unchanged). The last pieces are kept alive, so an
+        equal id is the same object."""
+        pieces, ids = unexplored.pieces, unexplored.piece_ids()
+        if self._last is None or self._last.shape != pieces.shape:
             self._first, self._changed_at = step, np.full(pieces.shape, step, dtype=np.int64)
         else:
-            moved = np.fromiter((a is not b for a, b in zip(pieces.ravel(), self._last.ravel())), bool, pieces.size)
-            moved = moved.reshape(pieces.shape)
+            moved = ids != self._last_ids
             moved[moved] = ~shapely.equals_exact(pieces[moved], self._last[moved], 0.0)
             self._changed_at[moved] = step
-        self._last = pieces.copy()
+        self._last, self._last_ids = pieces.copy(), ids
 
 
 class DeltaReceiver:
