@@ -203,6 +203,9 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         obs.detections = [Detection(target_id=3, measurement=[100.0, 100.0], box=[94.0, 94.0, 106.0, 106.0])]  # [w] = 6 m
         agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
         assert last()[0] == "observation" and "noise bound" in last()[1]
+        obs.step, obs.detections = 10**7 + 1, []          # beyond bounds.max_step
+        agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
+        assert last()[0] == "observation" and "step = 10000001 is outside [0, 10000000]" in last()[1], last()
         agent.on_observation(signed(keystore, 2, copy.deepcopy(g.agents[1].last_observation), "observation", k + 1))
         assert last()[0] == "observation" and "bad signature from sender 0" in last()[1]
         after = agent.agent.estimator

@@ -49,7 +49,7 @@ from .ros_codec import MessageError, SetDecoder, SetEncoder
 from .ros_main import run
 from .ros_markers import estimate_markers
 from .ros_messages import (Limits, control_msg, delta_from_msg, detections_from_msg, estimate_msg,
-                           estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg)
+                           estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg, step_of)
 from .ros_params import declare_all
 from .ros_qos import STEP, latched
 from .ros_signing import signed_bytes_of, verified
@@ -167,6 +167,7 @@ class AgentNode(Node):
                 raise MessageError(f"observation for UAV {msg.uav_id}, this is UAV {self.uav_id}")
             if self.step is not None and msg.step <= self.step:
                 raise MessageError(f"observation for step {msg.step}, already at step {self.step}")
+            step_of(msg, self.bounds)
             state = state_from_msg(msg.state, self.limits)
             detections = detections_from_msg(msg, self.agent.params.estimator.noise_bound, self.bounds)
             neighbours = tuple(sorted(int(n) for n in msg.neighbours if n != self.uav_id))

@@ -16,7 +16,7 @@ from .dynamics import UavState
 from .estimate_delta import DIGEST_BYTES, EstimateDelta, full_delta
 from .estimator import Estimate
 from .message_bounds import (STATE_FIELDS, OutOfBounds, check_base_step, check_digest, check_input, check_inputs,
-                             check_piece_index, check_state, check_target_ids)
+                             check_piece_index, check_state, check_step, check_target_ids)
 from .polygons import EMPTY, plain, summary, summary_of
 from .ros_codec import MessageError, polygon_set_msg, tiled_set_msg
 from .tiles import TiledSets
@@ -97,6 +97,11 @@ def control_msg(uav_id, step, u, stamp=None):
 
 
 # --- observations ---------------------------------------------------------------
+def step_of(m, bounds):
+    """A message's step number, within bounds.max_step (a delta's base is a step too)."""
+    return _bounded(check_step, m.step, bounds)
+
+
 def detections_from_msg(m, noise_bound, bounds=None):
     """{target id: y} of an Observation. Each Detection.box must be y +- the
     receiver's noise bound [w] (eq. 5): a world that assumes another bound
