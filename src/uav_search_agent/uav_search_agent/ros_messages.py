@@ -98,7 +98,7 @@ def control_msg(uav_id, step, u, stamp=None):
 
 # --- observations ---------------------------------------------------------------
 def step_of(m, bounds):
-    """A message's step number, within bounds.max_step (a delta's base is a step too)."""
+    """A message's step number, within bounds.max_step."""
     return _bounded(check_step, m.step, bounds)
 
 
