@@ -97,11 +97,14 @@ class TiledSets:
         self._store(rows, cols, shapely.difference(self.pieces[rows, cols], cut))
 
     def intersect(self, other):
-        """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both are skipped."""
+        """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both, and pieces
+        where O_l is the whole tile (every piece lies in its tile), are skipped."""
         if other.tiling != self.tiling or len(other) != len(self):
             raise ValueError("cannot intersect sets on different tilings or cone counts")
         same = self.piece_ids() == other.piece_ids()          # one piece object: equal
         same[~same] = shapely.equals_exact(self.pieces[~same], other.pieces[~same], 0.0)
+        cols = np.broadcast_to(np.arange(len(self.tiling)), same.shape)
+        same[~same] = shapely.equals_exact(other.pieces[~same], self.tiling.boxes[cols[~same]], 0.0)
         rows, cols = np.nonzero(~same)
         if len(rows):
             self.pieces[rows, cols] = self._intersections(cols, self.pieces[rows, cols], other.pieces[rows, cols])

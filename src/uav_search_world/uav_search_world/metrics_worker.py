@@ -28,11 +28,13 @@ def measure_step(k, period, decoded, scenario, caches, states, with_sets):
 class MetricsWorker:
     def __init__(self, steps, writer, measure, publish, reject, sets_steps=(-1,)):
         """measure((k, messages, states, with_sets)) -> (record, sets row, [(uav, reason)]
-        rejected); publish(record); reject(uav, reason)."""
+        rejected, [uav] unmeasured: no whole state to measure); publish(record);
+        reject(uav, reason)."""
         self.steps, self.writer, self.measure = steps, writer, measure
         self.publish, self.reject = publish, reject
         self.sets_steps = tuple(sets_steps)
         self.records, self.errors = [], []
+        self.unmeasured = 0               # UAV-steps left out: no whole state of that UAV
         self._pool = ThreadPoolExecutor(max_workers=1)
         self._held, self._futures = None, []
 
@@ -56,9 +58,10 @@ class MetricsWorker:
 
     def _measure(self, k, messages, states):
         with_sets = k in self.sets_steps or (-1 in self.sets_steps and k == self.steps - 1)
-        rec, row, rejected = self.measure((k, messages, states, with_sets))
+        rec, row, rejected, unmeasured = self.measure((k, messages, states, with_sets))
         for i, reason in rejected:
             self.reject(i, reason)
+        self.unmeasured += len(unmeasured)
         if rec is None:
             return
         self.records.append(rec)

@@ -66,7 +66,7 @@ class WorldNode(Node):
         self.rejections = RejectionLog(self.get_logger().warning)
         est = self.model.estimator
         self.metrics_child = Child("uav_search_world.ros_metrics_child", (
-            self.scenario, self.period, est.region, est.tile_size, len(ConeGeometry().cones)))
+            self.scenario, self.period, est, len(ConeGeometry().cones)))
         self.metrics = MetricsWorker(self.steps, self.writer, self.metrics_child.call, self._publish_metrics,
                                      lambda i, reason: self.reject("estimate", f"UAV {i}: {reason}"),
                                      self.p.sets_steps)
@@ -296,6 +296,7 @@ class WorldNode(Node):
                         "missed_controls_by_uav": {str(i): n for i, n in sorted(self.loop.missed_by_uav.items())},
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
                         "relay_faults": self.relay.counts, "mission_id": self.mission_id,
+                        "unmeasured_estimates": self.metrics.unmeasured,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
                         "rejections": self.rejections.summary()})
         if self.metrics.errors:
