@@ -5,10 +5,9 @@ and run-time changes are refused with a reason."""
 import os
 
 import pytest
-import yaml
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.params_io import build
+from uav_search_agent.params_io import build, read_params_file
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 MISSION_YAML = os.path.join(ROOT, "src", "uav_search_tools", "config", "mission.yaml")
@@ -17,19 +16,7 @@ BUILTIN = {"use_sim_time", "start_type_description_service"}       # every rclpy
 
 def flat_yaml(blocks):
     """The dotted parameters of the given blocks of mission.yaml, later blocks winning."""
-    with open(MISSION_YAML) as f:
-        doc = yaml.safe_load(f)
-    out = {}
-
-    def walk(d, prefix):
-        for k, v in d.items():
-            if isinstance(v, dict):
-                walk(v, prefix + k + ".")
-            else:
-                out[prefix + k] = v
-    for b in blocks:
-        walk(doc[b]["ros__parameters"], "")
-    return out
+    return {k: v for b in blocks for k, v in read_params_file(MISSION_YAML, b).items()}
 
 
 def make_node(name, ctx, tmp_path, overrides=(), keystore=None):

@@ -54,6 +54,7 @@ from .ros_params import declare_all
 from .ros_qos import STEP, latched
 from .ros_signing import signed_bytes_of, verified
 from .signing import WORLD_ID, load_signer, load_verifier
+from .usage import process_usage
 
 
 class AgentNode(Node):
@@ -284,7 +285,7 @@ class AgentNode(Node):
     def stats(self):
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
                 "waits_timed_out": self.waits_timed_out, "delivery_latency_ms": figures_ms(self.delivery_ms),
-                "rejections": self.rejections.summary()}
+                "rejections": self.rejections.summary(), "usage": process_usage()}
 
     def before_exit(self):
         path = self.node_params.stats_file

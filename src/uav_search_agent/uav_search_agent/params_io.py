@@ -7,6 +7,8 @@ maps names and types, and raises ValueError with the offending name.
 from dataclasses import dataclass, fields, is_dataclass, replace
 import math
 
+import yaml
+
 
 @dataclass(frozen=True)
 class Doc:
@@ -39,6 +41,23 @@ def flatten(obj, prefix=""):
             out[name] = list(v)
         else:
             out[name] = v
+    return out
+
+
+def read_params_file(path, block="/**"):
+    """{dotted name: value} of one block of a ROS 2 parameter file (``<block>:
+    ros__parameters: {...}``, nested groups joined with dots), as ``--params-file`` reads it."""
+    with open(path) as f:
+        doc = yaml.safe_load(f) or {}
+    out = {}
+
+    def walk(d, prefix):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(v, f"{prefix}{k}.")
+            else:
+                out[prefix + k] = v
+    walk((doc.get(block) or {}).get("ros__parameters") or {}, "")
     return out
 
 

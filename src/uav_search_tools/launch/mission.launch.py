@@ -1,11 +1,12 @@
-"""ros2 launch uav_search_tools mission.launch.py [uavs:=4] [seed:=1] [duration:=600.0] [planner:=mpc]
+"""ros2 launch uav_search_tools mission.launch.py [preset:=paper] [uavs:=4] [seed:=1] [duration:=600.0] [planner:=mpc]
                                                  [mode:=lockstep] [output_dir:=<dir>] [record:=<bag dir>]
                                                  [rviz:=true] [params_file:=<yaml>] [keystore:=<dir>]
 
 The same graph as the ``start`` executable, for machines with a full ROS 2
 Jazzy install (launch and launch_ros): the world node and one agent per UAV
 (processes named world, uav1 .. uavN), all loading the one parameter file
-config/mission.yaml and the mission's keystore (``keystore:=<dir>``; by default
+config/mission.yaml, then the scenario preset's (``preset:=paper|8uav-600m|16uav-1km``:
+config/presets/<name>.yaml; ``uavs`` defaults to its UAV count), and the mission's keystore (``keystore:=<dir>``; by default
 a new one in <output_dir>/keys, or in a temporary folder); ``record`` adds the recorder (the world and agents then
 wait for it), ``rviz`` opens RViz with rviz/mission.rviz. The launch ends when
 the world's mission does (or the recording is complete). Set ROS_DOMAIN_ID
@@ -23,6 +24,7 @@ from launch_ros.actions import Node
 
 from uav_search_agent.dynamics import DynamicsParams
 from uav_search_agent.signing import create_keystore
+from uav_search_tools.presets import DEFAULT, PRESETS, load_preset
 
 SHARE = get_package_share_directory("uav_search_tools")
 
@@ -32,28 +34,29 @@ def _arg(context, name):
 
 
 def _nodes(context):
-    uavs = int(_arg(context, "uavs"))
+    preset = load_preset(_arg(context, "preset"))
+    uavs = int(_arg(context, "uavs") or preset.uav_count)
     fleet = list(range(1, uavs + 1))
     bag = _arg(context, "record")
     duration = float(_arg(context, "duration"))
-    params = _arg(context, "params_file")
+    params = [_arg(context, "params_file"), preset.file]
     keys = _arg(context, "keystore")
     if not keys:            # a new mission id and new keys, as the start launcher makes
         keys = os.path.join(_arg(context, "output_dir") or tempfile.mkdtemp(prefix="uav-search-"), "keys")
         create_keystore(keys, fleet, force=True)
     extra = {"extra_subscribers": 1 if bag else 0, "keystore": keys}
     world = Node(package="uav_search_world", executable="world", name="world", exec_name="world", output="screen",
-                 parameters=[params, {"seed": int(_arg(context, "seed")), "duration": duration,
+                 parameters=[*params, {"seed": int(_arg(context, "seed")), "duration": duration,
                                       "mode": _arg(context, "mode"), "scenario.uav_count": uavs, **extra,
                                       "output_dir": _arg(context, "output_dir")}])
     agents = [Node(package="uav_search_agent", executable="agent", name="agent", namespace=f"uav{i}",
                    exec_name=f"uav{i}", output="screen",
-                   parameters=[params, {"uav_id": i, "fleet": fleet, **extra, "planner": _arg(context, "planner")}])
+                   parameters=[*params, {"uav_id": i, "fleet": fleet, **extra, "planner": _arg(context, "planner")}])
               for i in fleet]
     out = [world, *agents]
     if bag:       # the mission ends when the recorder holds every step
         recorder = Node(package="uav_search_tools", executable="record", name="recorder", exec_name="recorder",
-                        output="screen", parameters=[params, {
+                        output="screen", parameters=[*params, {
                             "output": bag, "fleet": fleet, "steps": int(round(duration / DynamicsParams().period))}])
         out += [recorder, RegisterEventHandler(OnProcessExit(target_action=recorder,
                                                              on_exit=[Shutdown(reason="recording complete")]))]
@@ -67,7 +70,8 @@ def _nodes(context):
 
 def generate_launch_description():
     return LaunchDescription([
-        DeclareLaunchArgument("uavs", default_value="4", description="number of UAVs"),
+        DeclareLaunchArgument("preset", default_value=DEFAULT, description=f"scenario preset: {', '.join(PRESETS)}"),
+        DeclareLaunchArgument("uavs", default_value="", description="number of UAVs (default: the preset's)"),
         DeclareLaunchArgument("seed", default_value="1", description="scenario seed"),
         DeclareLaunchArgument("duration", default_value="600.0", description="simulated seconds"),
         DeclareLaunchArgument("planner", default_value="mpc", description="mpc or lawnmower"),

@@ -4,7 +4,9 @@ Runs the paper's scenario (4 UAVs, 7 obstacles, 10 targets, L = 8, h = 2) for
 ``--duration`` simulated seconds on each seed and prints: wall time,
 real-time factor (simulated s per wall s), per UAV-step time of estimator and
 MPC (median, p99), the time spent in metrics/invariant checks, peak RSS, and
-vertex counts of Xbar over time. Not a test: nothing here passes or fails.
+vertex counts of Xbar over time. ``--scaling``: the same figures and the
+multi-process system's on every scenario preset (scaling.py). Not a test:
+nothing here passes or fails.
 """
 import argparse
 import json
@@ -17,6 +19,7 @@ import numpy as np
 from uav_search_world.scenario import ScenarioParams, generate
 
 from .runner import Mission, MissionParams
+from .scaling import add_arguments as add_scaling_arguments, run_scaling
 
 
 def bench_one(seed, duration, planner, check):
@@ -63,13 +66,20 @@ def bench_launcher(seed, duration, mode, out):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="benchmark", description=__doc__)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
-    ap.add_argument("--duration", type=float, default=600.0)
+    ap.add_argument("--duration", type=float, default=None, help="simulated s per case (default 600; 60 with --scaling)")
     ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--no-invariant", action="store_true", help="skip the per-step ground-truth check")
     ap.add_argument("--launcher", choices=("lockstep", "realtime"), default=None,
                     help="benchmark the multi-process system (start) in this mode instead")
     ap.add_argument("--out", default="results/benchmark")
+    add_scaling_arguments(ap)
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.duration is None:
+        args.duration = 60.0 if args.scaling else 600.0
+    if args.scaling:
+        args.seed = args.seeds[0]
+        run_scaling(args)
+        return 0
     if args.launcher:
         for seed in args.seeds:
             print(json.dumps(bench_launcher(seed, args.duration, args.launcher, f"{args.out}/{args.launcher}-seed{seed}")),

@@ -18,7 +18,9 @@ import shapely  # noqa: E402
 
 from uav_search_world.visibility import ground_shadows  # noqa: E402
 
-UAV_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
+# 16 distinct colours (the 16uav-1km preset): the first 8 are the paper-sized fleets'.
+UAV_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:olive",
+               "tab:cyan", "navy", "limegreen", "magenta", "maroon", "teal", "goldenrod", "slateblue")
 CURVES = (("unexplored_area", "phi(Xbar_k)", "tab:orange"),
           ("unexplored_area_low_cones", "phi(Xbar_L**,k), cones 1-4", "tab:blue"),
           ("unexplored_area_high_cones", "phi(Xbar_L*,k), cones 5-8", "tab:green"),
@@ -85,10 +87,12 @@ def map_figure(data, uav=1, step=None):
             left.plot(track[-1, 0], track[-1, 1], "^", color=colour(i), ms=9, label=f"UAV {i}")
             content["tracks"][i] = track
     detected = data.detected_by(step)
+    target_ms = 6 if data.region[2] - data.region[0] <= 300 else 3.5       # 111 targets on 1 km (16uav-1km)
     for tid, x, y in data.targets:
-        left.plot(x, y, "o", mec="k", mfc="k" if tid in detected else "none", ms=6)
+        left.plot(x, y, "o", mec="k", mfc="k" if tid in detected else "none", ms=target_ms)
     content["detected"] = sorted(detected)
-    left.legend(loc="upper right", fontsize=8)
+    left.legend(loc="upper right", fontsize=8 if len(content["tracks"]) <= 8 else 6,
+                ncol=1 if len(content["tracks"]) <= 8 else 2)
     _frame(left, data.region, f"map at step {step} (t = {step * _period(data):g} s); hidden from UAV {uav}: dark")
     right_sets = data.sets.get(step, {}).get(uav)
     _obstacles(right, data.obstacles, facecolor="none", edgecolor="0.4")

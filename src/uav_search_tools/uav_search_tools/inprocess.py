@@ -10,16 +10,18 @@ import json
 import os
 import sys
 
-from uav_search_world.scenario import Scenario, ScenarioParams, generate
+from uav_search_world.scenario import Scenario
 
+from .presets import add_preset_argument, load_preset
 from .progress import MissionProgress, human_summary
-from .runner import MissionParams, run
+from .runner import preset_mission, preset_scenario, run
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="inprocess", description=__doc__)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--uavs", type=int, default=4)
+    add_preset_argument(ap)
+    ap.add_argument("--uavs", type=int, default=None, help="number of UAVs (default: the preset's)")
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--stop-when-certified", action="store_true",
@@ -31,10 +33,12 @@ def main(argv=None):
                     help="write the sets at these steps only (implies --record-sets)")
     ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    preset = load_preset(args.preset)
     scenario = (Scenario.load(args.scenario_file) if args.scenario_file
-                else generate(args.seed, ScenarioParams(uav_count=args.uavs)))
+                else preset_scenario(preset, args.seed, args.uavs))
     out = args.out or os.path.join("results", f"inprocess-seed{args.seed}")
-    params = MissionParams(duration=args.duration, planner=args.planner, stop_when_certified=args.stop_when_certified)
+    params = preset_mission(preset, duration=args.duration, planner=args.planner,
+                            stop_when_certified=args.stop_when_certified)
     steps = int(round(args.duration / params.agent.dynamics.period))
     sets_steps = set(args.sets_steps) if args.sets_steps else (None if args.record_sets else {steps - 1})
     progress = MissionProgress(steps, params.agent.dynamics.period)

@@ -5,6 +5,8 @@ Planners: ``--planners`` (default: mpc lawnmower cover); ``--mpc-alpha1 A ...``
 adds the SM-MPC with alpha1 = A in eq. (27) as the variant ``mpc-alpha1-A``
 (the alpha1 sensitivity study; ``mpc`` itself is the paper's 0.002).
 
+``--preset`` picks the scenario (config/presets/<name>.yaml; default the
+paper's; the results then go to results/montecarlo-<preset>).
 Results in one directory:
   runs/<planner>/seed<NNN>/   metrics.jsonl, summary.json, scenario.yaml of each run
   summary.json, summary.md    per planner: certified runs, time to certify, time to
@@ -25,13 +27,14 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from dataclasses import replace
 
-from uav_search_agent.agent import PLANNERS, AgentParams
+from uav_search_agent.agent import PLANNERS
 
 from uav_search_world.link_faults import LinkFaultParams
 
 from .mission_data import read_jsonl
+from .presets import DEFAULT as DEFAULT_PRESET, add_preset_argument, load_preset
 from .progress import hms
-from .runner import MissionParams, paper_scenario, run
+from .runner import MissionParams, preset_mission, preset_scenario, run
 
 MAP_STEP = 191                                   # the paper's Fig. 4
 ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
@@ -39,20 +42,21 @@ LOSS = "+loss"                                   # suffix of the lossy-relay var
 LABELS = {"mpc": "SM-MPC", "lawnmower": "lawnmower", "cover": "cover"}
 
 
-def mission_params(name, duration, seed=0):
+def mission_params(name, duration, seed=0, preset=None):
     """MissionParams of a planner name: an agent.PLANNERS entry or mpc-alpha1-<A>,
     optionally with relay faults: <name>+loss<L> (loss probability L on every
-    link between UAVs, seeded with the run's seed)."""
+    link between UAVs, seeded with the run's seed); on ``preset`` (a
+    presets.Preset) if given, else on the defaults (the paper's)."""
     if LOSS in name:
         base, loss = name.split(LOSS)
-        return replace(mission_params(base, duration), link=LinkFaultParams(loss=float(loss), seed=seed))
+        return replace(mission_params(base, duration, preset=preset), link=LinkFaultParams(loss=float(loss), seed=seed))
+    params = preset_mission(preset, duration=duration) if preset else MissionParams(duration=duration)
     if name.startswith(ALPHA1):
-        a = AgentParams()
-        agent = replace(a, mpc=replace(a.mpc, alpha1=float(name[len(ALPHA1):])))
-        return MissionParams(duration=duration, planner="mpc", agent=agent)
+        a = params.agent
+        return replace(params, planner="mpc", agent=replace(a, mpc=replace(a.mpc, alpha1=float(name[len(ALPHA1):]))))
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS} or {ALPHA1}<alpha1>, got {name!r}")
-    return MissionParams(duration=duration, planner=name)
+    return replace(params, planner=name)
 
 
 def label(name):
@@ -66,12 +70,13 @@ def run_dir(out, planner, seed):
     return os.path.join(out, "runs", planner, f"seed{seed:03d}")
 
 
-def one_run(out, planner, seed, duration, sets_steps):
+def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET):
     """Run one mission into a private directory, then publish it with one rename."""
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
-    _, summary, _ = run(paper_scenario(seed), mission_params(planner, duration, seed), tmp,
+    preset = load_preset(preset_name)
+    _, summary, _ = run(preset_scenario(preset, seed), mission_params(planner, duration, seed, preset), tmp,
                         record_sets=bool(sets_steps), sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
@@ -195,8 +200,12 @@ def parse_args(argv):
     ap.add_argument("--link-loss", type=float, nargs="+", default=[], metavar="L",
                     help="also run every planner with this loss probability on the relay (<planner>+loss<L>)")
     ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--out", default=os.path.join("results", "montecarlo"))
+    add_preset_argument(ap)
+    ap.add_argument("--out", default=None, help="results directory (default results/montecarlo, or "
+                    "results/montecarlo-<preset> for another preset)")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = os.path.join("results", "montecarlo" + ("" if args.preset == DEFAULT_PRESET else f"-{args.preset}"))
     if args.runs < 1 or args.jobs < 1 or not args.duration > 0:
         ap.error("--runs and --jobs must be >= 1 and --duration > 0")
     bad = [p for p in args.planners if p not in PLANNERS]
@@ -219,12 +228,13 @@ def main(argv=None):
     map_steps = {MAP_STEP if MAP_STEP < steps else steps - 1}
     todo = pending(args.out, seeds, planners)
     total = len(seeds) * len(planners)
-    print(f"montecarlo: {total} runs ({len(todo)} to do, {total - len(todo)} done before) with {args.jobs} "
+    print(f"montecarlo: preset {args.preset}, {total} runs ({len(todo)} to do, {total - len(todo)} done before) with {args.jobs} "
           f"job(s), results in {args.out}", flush=True)
     progress = Progress(total, total - len(todo))
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(one_run, args.out, p, s, args.duration,
-                               map_steps if (p, s) == (planners[0], seeds[0]) else None) for p, s in todo]
+                               map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset)
+                   for p, s in todo]
         for f in as_completed(futures):
             planner, seed, _ = f.result()
             progress.update(f"{planner} seed {seed}")

@@ -137,4 +137,16 @@ def paper_scenario(seed, **overrides):
     return generate(seed, ScenarioParams(**overrides))
 
 
-__all__ = ["Mission", "MissionParams", "run", "paper_scenario", "Scenario"]
+def preset_mission(preset, **kwargs):
+    """MissionParams with the UAV model, planners and world of ``preset`` (presets.Preset)."""
+    return MissionParams(agent=preset.agent, world=preset.world, **kwargs)
+
+
+def preset_scenario(preset, seed, uavs=None):
+    """The scenario a world node loading ``preset`` (presets.Preset) draws for ``seed``,
+    with ``uavs`` UAVs instead of the preset's if given."""
+    params = preset.scenario if uavs is None else replace(preset.scenario, uav_count=uavs)
+    return generate(seed, params.validate(), preset.agent.seeker)
+
+
+__all__ = ["Mission", "MissionParams", "run", "paper_scenario", "preset_mission", "preset_scenario", "Scenario"]

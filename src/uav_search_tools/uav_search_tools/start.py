@@ -1,7 +1,8 @@
 """``start``: the default search mission, world + one process per UAV on real DDS.
 
 Starts ``lib/uav_search_world/world`` and N ``lib/uav_search_agent/agent``
-processes, all with the one parameter file config/mission.yaml, under a
+processes, all with the one parameter file config/mission.yaml and the
+scenario preset's (``--preset``: config/presets/<name>.yaml), under a
 ROS_DOMAIN_ID no other run holds; shows the mission's progress on a terminal;
 waits for it to end; stops every process (also on Ctrl-C or when a node dies);
 and leaves the results in the output directory: metrics.jsonl, summary.json
@@ -24,12 +25,11 @@ import signal
 import sys
 import time
 
-from ament_index_python.packages import get_package_share_directory
-
 from uav_search_agent.dynamics import DynamicsParams
 from uav_search_agent.signing import create_keystore
 from uav_search_world.scenario import Scenario
 
+from .presets import add_preset_argument, load_preset, mission_file
 from .processes import DomainLock, ProcessGroup, executable
 from .progress import JsonlFollower, MissionProgress, human_summary
 
@@ -37,13 +37,15 @@ from .progress import JsonlFollower, MissionProgress, human_summary
 def parse_args(argv):
     ap = argparse.ArgumentParser(prog="start", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--uavs", type=int, default=4, help="number of UAVs (paper: 4)")
+    add_preset_argument(ap)
+    ap.add_argument("--uavs", type=int, default=None, help="number of UAVs (default: the preset's; paper: 4)")
     ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds (paper: 600)")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--scenario-file", default="", help="scenario YAML instead of --seed")
     ap.add_argument("--out", default=None, help="output directory (default results/mission-seed<seed>)")
-    ap.add_argument("--params-file", default=None, help="parameter file (default: config/mission.yaml)")
+    ap.add_argument("--params-file", default=None, help="parameter file (default: config/mission.yaml), loaded "
+                    "before the preset's")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
     ap.add_argument("--record", nargs="?", const="", default=None, metavar="PATH",
                     help="record every topic to a rosbag2 recording (default <out>/recording)")
@@ -59,6 +61,8 @@ def parse_args(argv):
     ap.add_argument("--link-delay", type=int, default=0, help="relay fault model: largest delay, steps")
     ap.add_argument("--link-duplication", type=float, default=0.0, help="relay fault model: duplication probability")
     args = ap.parse_args(argv)
+    if args.uavs is None:
+        args.uavs = load_preset(args.preset).uav_count
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
     if not args.duration > 0:
@@ -106,12 +110,17 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def _node_argv(args, params_file, out, fleet, extra):
+def _params_files(files):
+    """--params-file arguments of every file, later files winning."""
+    return [a for f in files for a in ("--params-file", f)]
+
+
+def _node_argv(args, params_files, out, fleet, extra):
     """{process name: argv} of the world and the agents."""
     keys = os.path.join(out, "keys")
     create_keystore(keys, fleet, force=True)           # a new mission id, new keys
     extra = [*extra, "-p", f"keystore:={keys}"]
-    world = [executable("uav_search_world", "world"), "--ros-args", "--params-file", params_file,
+    world = [executable("uav_search_world", "world"), "--ros-args", *_params_files(params_files),
              "-p", f"seed:={args.seed}", "-p", f"duration:={float(args.duration)}", "-p", f"mode:={args.mode}",
              "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}",
              "-p", f"link.loss:={float(args.link_loss)}", "-p", f"link.max_delay:={args.link_delay}",
@@ -124,7 +133,7 @@ def _node_argv(args, params_file, out, fleet, extra):
         model = ["-p", f"estimator.region:={region}"]
     procs = {"world": world + model}
     for i in fleet:
-        procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", "--params-file", params_file,
+        procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", *_params_files(params_files),
                             "-p", f"uav_id:={i}", "-p", f"fleet:={fleet}", "-p", f"planner:={args.planner}",
                             "-p", f"stats_file:={os.path.join(out, f'uav{i}.stats.json')}",
                             *(["-p", f"wait_timeout:={float(args.wait_timeout)}"] if args.wait_timeout else []),
@@ -132,10 +141,10 @@ def _node_argv(args, params_file, out, fleet, extra):
     return procs
 
 
-def _start_recorder(group, args, out, fleet, params_file):
+def _start_recorder(group, args, out, fleet, params_files):
     bag = os.path.abspath(args.record or os.path.join(out, "recording"))
     steps = int(round(args.duration / DynamicsParams().period))
-    group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args", "--params-file", params_file,
+    group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args", *_params_files(params_files),
                              "-p", f"output:={bag}", "-p", f"storage:={args.storage}", "-p", f"fleet:={fleet}",
                              "-p", f"steps:={steps}"], os.path.join(out, "recorder.log"))
 
@@ -179,8 +188,7 @@ def main(argv=None):
     for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
         if os.path.exists(os.path.join(out, stale)):
             os.remove(os.path.join(out, stale))
-    params_file = args.params_file or os.path.join(get_package_share_directory("uav_search_tools"), "config",
-                                                   "mission.yaml")
+    params_files = [args.params_file or mission_file(), load_preset(args.preset).file]
     lock = DomainLock(args.domain_id)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -188,7 +196,8 @@ def main(argv=None):
     group = ProcessGroup(env)
     signal.signal(signal.SIGTERM, _terminate)
     t0 = time.monotonic()
-    print(f"start: {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, {args.planner}, "
+    print(f"start: preset {args.preset}, {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, "
+          f"{args.planner}, "
           f"ROS_DOMAIN_ID={lock.domain}, results in {out}", flush=True)
     steps = int(round(args.duration / DynamicsParams().period))
     progress, follower = MissionProgress(steps, DynamicsParams().period), JsonlFollower(os.path.join(out, "metrics.jsonl"))
@@ -202,9 +211,9 @@ def main(argv=None):
     try:
         extra = []
         if args.record is not None:
-            _start_recorder(group, args, out, fleet, params_file)
+            _start_recorder(group, args, out, fleet, params_files)
             extra = ["-p", "extra_subscribers:=1"]
-        for name, argv in _node_argv(args, params_file, out, fleet, extra).items():
+        for name, argv in _node_argv(args, params_files, out, fleet, extra).items():
             group.start(name, argv, os.path.join(out, f"{name}.log"))
         code = _wait_for_the_end(group, out, show, restarts)
     except KeyboardInterrupt:

@@ -30,6 +30,7 @@ from uav_search_agent.ros_signing import signed_bytes_of, verified
 from uav_search_agent.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
 from uav_search_agent.seeker import ConeGeometry, SeekerParams
 from uav_search_agent.tiles import Tiling
+from uav_search_agent.usage import process_usage
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
@@ -273,6 +274,7 @@ class WorldNode(Node):
         except MessageError as exc:
             return self.reject("plan", f"UAV {i}: {exc}", i)
         self.stats.mark(f"plan_{i}")
+        self.stats.plan_bytes.append(len(raw))
         self.forward("plan", i, raw, info)
         self.loop.arrive("plan", i)
         self.tick_lockstep()
@@ -302,7 +304,7 @@ class WorldNode(Node):
                         "control_timeouts": self.loop.timeouts, "lost_link": sorted(self.loop.lost),
                         "relay_faults": self.relay.counts, "mission_id": self.mission_id,
                         **self.stats.figures(len(records) * self.period, len(self.ids)),
-                        "rejections": self.rejections.summary()})
+                        "rejections": self.rejections.summary(), "usage": process_usage()})
         if self.metrics.errors:
             summary["metrics_errors"] = self.metrics.errors
             status = "aborted" if status == "completed" else status
