@@ -170,4 +170,5 @@ def test_scaling_benchmark_prints_rows_and_a_table_with_every_nodes_usage(tmp_pa
     for row in rows[1:]:
         assert row["world_usage"]["cpu_s"] > 0 and row["agent_peak_rss_mib_max"] >= row["agent_peak_rss_mib_median"] > 0
         assert row["estimate_bytes"]["per_uav_per_second"] > 0 and row["plan_bytes"]["per_uav_per_second"] > 0
+        assert row["cpu_s_all_processes"] > row["world_usage"]["cpu_s"] + 4 * 0.1    # the world and 4 agents
     assert "| paper | 4 | 0.09 |" in r.stdout

@@ -3,11 +3,13 @@
 For each preset (paper: 4 UAVs on 300 m; 8uav-600m; 16uav-1km), one seed, the SM-MPC:
   in-process (``runner.Mission``, in a fresh process per preset so that its peak RSS is its own):
     real-time factor, wall ms per step, per UAV-step estimator and MPC time (median, p99),
-    the process's CPU time and peak RSS;
+    the process's CPU time (start-up and scenario generation included) and peak RSS;
   multi-process lockstep (``start``): real-time factor, the world's step time (median over
     steps of ``all_in``: observations out to the last estimate, plan and control in), estimate
     and plan bytes per UAV per simulated second, and the CPU time and peak RSS of the world and
-    of every agent (``getrusage(RUSAGE_SELF)``, which each node records itself at exit);
+    of every agent (``getrusage(RUSAGE_SELF)``, which each node records itself at exit; start-up
+    included), and the CPU seconds of all processes per simulated second, which a busy machine
+    changes much less than the wall-time figures;
   multi-process realtime: missed controls (in total and per 1000 UAV-steps).
 Prints one JSON row per case, then a markdown table. Not a test: nothing passes or fails.
 """
@@ -66,16 +68,19 @@ def launcher_case(preset_name, seed, duration, mode, out):
         raise RuntimeError(f"start failed ({r.returncode}): {r.stderr[-2000:]}")
     with open(os.path.join(out, "summary.json")) as f:
         s = json.load(f)
-    uavs, steps = len(s["agents"]), max(1, s["steps"])
+    preset = load_preset(preset_name)
+    uavs = len(s["agents"])
+    steps = int(round(duration / preset.agent.dynamics.period))   # the world's; s["steps"] counts the measured ones
     agents = [a["usage"] for a in s["agents"].values()]
     return {"preset": preset_name, "run": f"multi-process {mode}", "uavs": uavs,
-            "area_km2": _area_km2(load_preset(preset_name).scenario.region), "seed": seed, "simulated_s": duration,
+            "area_km2": _area_km2(preset.scenario.region), "seed": seed, "simulated_s": duration,
             "launcher_wall_s": round(wall, 2), "real_time_factor": round(s["real_time_factor"], 2),
             "step_ms": s["step_timing_ms_median"].get("all_in"),
             "missed_controls": s["missed_controls"],
             "missed_controls_per_1000_uav_steps": round(1000 * s["missed_controls"] / (steps * uavs), 2),
             "estimate_bytes": s["estimate_bytes"], "plan_bytes": s["plan_bytes"],
             "world_usage": s["usage"],
+            "cpu_s_all_processes": round(s["usage"]["cpu_s"] + sum(a["cpu_s"] for a in agents), 2),
             "agent_cpu_s_median": round(float(np.median([a["cpu_s"] for a in agents])), 2),
             "agent_peak_rss_mib_max": max(a["peak_rss_mib"] for a in agents),
             "agent_peak_rss_mib_median": round(float(np.median([a["peak_rss_mib"] for a in agents])), 1),
@@ -86,13 +91,18 @@ def _f(v, fmt="{:.1f}"):
     return "-" if v is None else fmt.format(v)
 
 
+def _per_s(row, key):
+    return f"{row[key] / row['simulated_s']:.2f}" if row.get(key) is not None else "-"
+
+
 def table(rows):
     """Markdown: one line per preset, the in-process and multi-process figures side by side."""
     by = {(r["preset"], r["run"]): r for r in rows}
     out = ["| preset | UAVs | area (km^2) | in-process RTF | in-process ms/step | ms per UAV-step (est. + MPC) | "
-           "in-process peak RSS (MiB) | lockstep RTF | lockstep step (ms) | estimate / plan B per UAV-s | "
-           "world CPU s, peak RSS MiB | agent CPU s, peak RSS MiB (median / max) | realtime missed controls |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "in-process peak RSS (MiB) | lockstep RTF | lockstep step (ms) | CPU s per simulated s, in-process / "
+           "lockstep (all processes) | estimate / plan B per UAV-s | world CPU s, peak RSS MiB | "
+           "agent CPU s, peak RSS MiB (median / max) | realtime missed controls |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for p in dict.fromkeys(r["preset"] for r in rows):
         i, lock, rt = (by.get((p, k), {}) for k in ("in-process", "multi-process lockstep", "multi-process realtime"))
         any_row = i or lock or rt
@@ -101,11 +111,12 @@ def table(rows):
         world = f"{lock['world_usage']['cpu_s']:.1f}, {lock['world_usage']['peak_rss_mib']:.0f}" if lock else "-"
         agent = (f"{lock['agent_cpu_s_median']:.1f}, {lock['agent_peak_rss_mib_median']:.0f} / "
                  f"{lock['agent_peak_rss_mib_max']:.0f}") if lock else "-"
+        cpu = f"{_per_s(i, 'cpu_s')} / {_per_s(lock, 'cpu_s_all_processes')}"
         missed = (f"{rt['missed_controls']} ({rt['missed_controls_per_1000_uav_steps']:.1f} per 1000)"
                   if rt else "-")
         out.append(f"| {p} | {any_row['uavs']} | {any_row['area_km2']:g} | {_f(i.get('real_time_factor'), '{:.2f}x')} | "
                    f"{_f(i.get('step_ms'))} | {_f(i.get('uav_step_ms'), '{:.2f}')} | {_f(i.get('peak_rss_mib'), '{:.0f}')} | "
-                   f"{_f(lock.get('real_time_factor'), '{:.2f}x')} | {_f(lock.get('step_ms'))} | {bytes_} | {world} | "
+                   f"{_f(lock.get('real_time_factor'), '{:.2f}x')} | {_f(lock.get('step_ms'))} | {cpu} | {bytes_} | {world} | "
                    f"{agent} | {missed} |")
     return "\n".join(out) + "\n"
 

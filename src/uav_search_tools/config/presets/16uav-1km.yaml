@@ -10,7 +10,8 @@
 # not fit the default 64). Kept (mission.yaml): altitude 100 m, the 8 cones, comm range 200 m,
 # noise +-5 m, T = 0.5 s, speed 16.6 m/s, obstacle sizes and spacing, the 15 m target-obstacle
 # distance, the 50 m tiles, every planner parameter and the other bounds (the largest estimate
-# measured stays below bounds.max_message_bytes, 1 MiB).
+# measured, 671 KB in a 60 s mission, is below bounds.max_message_bytes, 1 MiB; a larger one would be
+# rejected and counted in summary.json's rejections, never fused).
 #
 # Raised for lockstep (docs/parameters.md): wait_timeout 20 s and control_timeout 40 s (defaults 2 s and
 # 5 s). A lockstep step waits for every UAV; with this many agent processes on 2 cores a step takes

@@ -9,7 +9,8 @@
 # the obstacle, target and UAV counts, the fleet. Kept (mission.yaml): altitude 100 m, the 8 cones,
 # comm range 200 m, noise +-5 m, T = 0.5 s, speed 16.6 m/s, obstacle sizes and spacing, the 15 m
 # target-obstacle distance, the 50 m tiles, every planner parameter and every message bound
-# (40 targets <= bounds.max_targets 64; the largest estimate measured stays below 1 MiB).
+# (40 targets <= bounds.max_targets 64; the largest estimate measured, 285 KB in a 60 s
+# mission, is below bounds.max_message_bytes, 1 MiB).
 #
 # Raised for lockstep (docs/parameters.md): wait_timeout 20 s and control_timeout 40 s (defaults 2 s and
 # 5 s). A lockstep step waits for every UAV; with this many agent processes on 2 cores a step takes
