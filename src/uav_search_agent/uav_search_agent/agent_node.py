@@ -54,6 +54,7 @@ from .ros_params import declare_all
 from .ros_qos import STEP, latched
 from .ros_signing import signed_bytes_of, verified
 from .signing import WORLD_ID, load_signer, load_verifier
+from .usage import process_usage
 
 
 class AgentNode(Node):
@@ -295,7 +296,7 @@ class AgentNode(Node):
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
                 "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.receiver.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
-                "rejections": self.rejections.summary()}
+                "rejections": self.rejections.summary(), "usage": process_usage()}
 
     def before_exit(self):
         path = self.node_params.stats_file

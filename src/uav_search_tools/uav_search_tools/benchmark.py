@@ -8,7 +8,8 @@ vertex counts of Xbar over time, and the WKB bytes of the sets each UAV shares
 per step (median, max, per second). ``--full-every 1 20`` runs each seed once
 per value of sharing.full_every, side by side (1: full estimates, as before
 deltas); with ``--launcher``, the world's serialized estimate_bytes instead.
-Not a test: nothing here passes or fails.
+``--scaling``: the same figures and the multi-process system's on every
+scenario preset (scaling.py). Not a test: nothing here passes or fails.
 """
 import argparse
 from dataclasses import replace
@@ -26,6 +27,7 @@ from uav_search_agent.agent import AgentParams
 from uav_search_agent.estimate_delta import SharingParams
 
 from .runner import Mission, MissionParams
+from .scaling import add_arguments as add_scaling_arguments, run_scaling
 
 
 def bench_one(seed, duration, planner, check, full_every=SharingParams().full_every):
@@ -93,7 +95,7 @@ def bench_launcher(seed, duration, mode, out, full_every=SharingParams().full_ev
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="benchmark", description=__doc__)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
-    ap.add_argument("--duration", type=float, default=600.0)
+    ap.add_argument("--duration", type=float, default=None, help="simulated s per case (default 600; 60 with --scaling)")
     ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--no-invariant", action="store_true", help="skip the per-step ground-truth check")
     ap.add_argument("--launcher", choices=("lockstep", "realtime"), default=None,
@@ -101,7 +103,14 @@ def main(argv=None):
     ap.add_argument("--full-every", type=int, nargs="+", default=[SharingParams().full_every],
                     help="sharing.full_every values to run side by side (1: full estimates every step)")
     ap.add_argument("--out", default="results/benchmark")
+    add_scaling_arguments(ap)
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.duration is None:
+        args.duration = 60.0 if args.scaling else 600.0
+    if args.scaling:
+        args.seed = args.seeds[0]
+        run_scaling(args)
+        return 0
     if args.launcher:
         for seed in args.seeds:
             for n in args.full_every:
