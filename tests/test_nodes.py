@@ -295,7 +295,7 @@ def test_rviz_markers_and_the_live_monitor(ros_context, tmp_path, keystore):
         for r in rows:
             shared = watch.latest[r["uav"]]
             assert r["step"] == 7 and r["violations"] == 0
-            whole = shapely.area(g.world.mirrors.mirrors[r["uav"]][1]).sum(axis=1)     # rebuilt from the deltas
+            whole = shapely.area(g.agents[r["uav"]].agent.sender.last_shared).sum(axis=1)   # the watch rebuilt it
             assert np.allclose(r["area_per_cone"], whole, rtol=1e-12)
             assert r["targets"] == sorted(t.target_id for t in shared.targets)
         assert np.allclose(np.mean([r["area_per_cone"] for r in rows], axis=0),

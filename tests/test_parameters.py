@@ -130,3 +130,12 @@ def test_parameters_doc_is_up_to_date():
     from uav_search_tools.parameters_doc import markdown
     with open(os.path.join(ROOT, "docs", "parameters.md")) as f:
         assert f.read() == markdown(), "regenerate it: ./uavs parameters-doc > docs/parameters.md"
+
+
+def test_a_parameter_file_written_reads_back_the_same(tmp_path):
+    from uav_search_agent.params_io import read_params_file, write_params_file
+    values = {"fleet": [1, 2, 3], "scenario.region": (0.0, 0.0, 600.0, 600.0), "mpc.alpha1": 0.002, "planner": "mpc",
+              "bounds.max_targets": 128, "check_invariant": True}
+    write_params_file(tmp_path / "p.yaml", values)
+    back = read_params_file(tmp_path / "p.yaml")
+    assert back == {**values, "scenario.region": [0.0, 0.0, 600.0, 600.0]}

@@ -172,3 +172,19 @@ def test_scaling_benchmark_prints_rows_and_a_table_with_every_nodes_usage(tmp_pa
         assert row["estimate_bytes"]["per_uav_per_second"] > 0 and row["plan_bytes"]["per_uav_per_second"] > 0
         assert row["cpu_s_all_processes"] > row["world_usage"]["cpu_s"] + 4 * 0.1    # the world and 4 agents
     assert "| paper | 4 | 0.09 |" in r.stdout
+
+
+def test_the_launchers_options_win_over_the_preset(tmp_path):
+    """start --preset 8uav-600m --uavs 3: 3 UAVs on the preset's region. Every node
+    loads one file, the mission's parameters.yaml (mission.yaml with the preset's
+    overrides), so that the launcher's -p arguments win over it."""
+    from uav_search_agent.params_io import read_params_file
+    out = tmp_path / "three"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--preset", "8uav-600m", "--uavs", "3", "--duration", "1",
+                        "--out", str(out), "--no-figures"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr + r.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert sorted(summary["agents"]) == ["uav1", "uav2", "uav3"] and summary["status"] == "completed"
+    assert all(sorted(row["uav_states"]) == ["1", "2", "3"] for row in read_jsonl(out / "metrics.jsonl"))
+    params = read_params_file(out / "parameters.yaml")
+    assert params["scenario.region"] == [0.0, 0.0, 600.0, 600.0] and params["scenario.target_count"] == 40

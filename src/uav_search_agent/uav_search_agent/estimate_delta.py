@@ -140,6 +140,11 @@ class DeltaSender:
         self.last_bytes = self.digests.wkb_bytes(delta.pieces) + wkb_bytes(delta.targets.values())
         return delta
 
+    @property
+    def last_shared(self):
+        """The (L, T) pieces of the state shared at the last step (None before any)."""
+        return self._last
+
     def base(self, step, neighbours):
         """b, or None for a full estimate (module docstring)."""
         every = self.params.full_every

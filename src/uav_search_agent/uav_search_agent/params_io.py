@@ -61,6 +61,20 @@ def read_params_file(path, block="/**"):
     return out
 
 
+def write_params_file(path, values, block="/**"):
+    """Write {dotted name: value} as one block of a ROS 2 parameter file, the
+    inverse of read_params_file."""
+    tree = {}
+    for name, value in sorted(values.items()):
+        *groups, leaf = name.split(".")
+        node = tree
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
+    with open(path, "w") as f:
+        yaml.safe_dump({block: {"ros__parameters": tree}}, f, sort_keys=False)
+
+
 def build(default, values, prefix=""):
     """``default`` with the entries of ``values`` (dotted names) applied, validated."""
     known = flatten(default, prefix)

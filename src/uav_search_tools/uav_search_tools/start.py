@@ -26,6 +26,7 @@ import sys
 import time
 
 from uav_search_agent.dynamics import DynamicsParams
+from uav_search_agent.params_io import read_params_file, write_params_file
 from uav_search_agent.signing import create_keystore
 from uav_search_world.scenario import Scenario
 
@@ -204,6 +205,17 @@ def main(argv=None):
     return run_mission(parse_args(sys.argv[1:] if argv is None else argv))
 
 
+def mission_parameters(args, out):
+    """<out>/parameters.yaml: the parameter file (mission.yaml or --params-file) with
+    the preset's overrides applied, the one file every node of the mission loads.
+    One file, because rcl lets a second --params-file win over the -p arguments
+    (this launcher's --uavs, --seed, ...), where a single file yields to them."""
+    path = os.path.join(out, "parameters.yaml")
+    write_params_file(path, {**read_params_file(args.params_file or mission_file()),
+                             **load_preset(args.preset, args.params_file).overrides})
+    return path
+
+
 def run_mission(args, placement_for=None):
     """Run the mission of ``args`` (see build_parser) to its end; the exit code.
     ``placement_for(names, domain, out)``: where each process (by name) runs, an
@@ -213,7 +225,7 @@ def run_mission(args, placement_for=None):
     for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
         if os.path.exists(os.path.join(out, stale)):
             os.remove(os.path.join(out, stale))
-    params_files = [args.params_file or mission_file(), load_preset(args.preset).file]
+    params_files = [mission_parameters(args, out)]
     lock = DomainLock(args.domain_id)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
