@@ -107,14 +107,19 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
     twins = TiledSets.from_sets(tiling, [carved(8, 10)] * 2)       # equal pieces, distinct objects
     assert encoder.messages(twins.pieces) == [tiled_set_msg(row) for row in twins.pieces]
     sets = TiledSets.from_sets(tiling, [carved(8, 10), carved(9, 10)])
+    target_sets = [box(5, 5, 9, 9)] * 2 + [box(5, 6, 8, 9)]          # the set object is kept, then changed
+    previous = None
     for k, cut in enumerate([box(10, 10, 70, 90), Polygon([(120, 30), (260, 80), (150, 210)]), box(0, 0, 300, 20)]):
         sets.subtract([cut, None])
-        msg = estimate_msg(1, k, Estimate(targets={3: box(5, 5, 9, 9)}, unexplored=sets))
-        assert estimate_msg(1, k, Estimate(targets={3: box(5, 5, 9, 9)}, unexplored=sets), encoder=encoder) == msg
+        msg = estimate_msg(1, k, Estimate(targets={3: box(*target_sets[k].bounds)}, unexplored=sets))
+        encoded = estimate_msg(1, k, Estimate(targets={3: target_sets[k]}, unexplored=sets), encoder=encoder)
+        assert encoded == msg
+        assert (encoded.targets[0].set is previous) == (k == 1)       # remembered while the set is the same
+        previous = encoded.targets[0].set
         for decoder in (cached, tiny, SetDecoder(REGION)):
             back = estimate_from_msg(msg, tiling, 2, decoder)
             assert np.all(shapely.equals_exact(back.unexplored.pieces, sets.pieces, 0.0))
-            assert back.targets[3].equals_exact(box(5, 5, 9, 9), 0.0)
+            assert back.targets[3].equals_exact(target_sets[k], 0.0)
 
 
 def test_a_member_alone_in_its_tile_and_a_cut_member_share_the_tile():

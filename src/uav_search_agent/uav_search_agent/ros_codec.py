@@ -36,10 +36,21 @@ def tiled_set_msg(pieces):
 class SetEncoder:
     """Encodes tiled sets as tiled_set_msg does, byte for byte, remembering each
     piece's WKB and summary by identity: pieces are immutable and most do not
-    change from one step to the next. Only the pieces of the last call are kept."""
+    change from one step to the next. Only the pieces of the last call are kept,
+    and the target sets (``target_set``) of the last estimate."""
 
     def __init__(self):
         self._pieces = {}
+        self._targets, self._targets_used = {}, {}
+
+    def target_set(self, geom):
+        """polygon_set_msg(geom), remembered by identity for the next call's
+        estimate (a target's set seldom changes; messages are only serialized)."""
+        e = self._targets.get(id(geom))
+        if e is None or e[0] is not geom:
+            e = (geom, polygon_set_msg(geom))
+        self._targets_used[id(geom)] = e
+        return e[1]
 
     def messages(self, pieces):
         """One PolygonSet per row of the (L, T) object array ``pieces``."""
@@ -57,6 +68,7 @@ class SetEncoder:
             for k, g in enumerate(new):
                 known[id(g)] = (g, wkbs[k], areas[k], int(counts[k]), bounds[k])
         self._pieces = known
+        self._targets, self._targets_used = self._targets_used, {}      # a call's targets come before its pieces
         return [self._message([known[id(g)] for g in row]) for row in rows]
 
     @staticmethod

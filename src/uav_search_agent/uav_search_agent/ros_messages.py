@@ -131,8 +131,9 @@ def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
     delta = estimate if isinstance(estimate, EstimateDelta) else full_delta(step, estimate)
     m = SharedEstimate(sender_id=int(sender_id), step=int(step), full=delta.full,
                        base_step=int(step if delta.full else delta.base), state_digest=list(delta.digest))
+    target_set = encoder.target_set if encoder is not None else polygon_set_msg
     for j, geom in sorted(delta.targets.items()):
-        m.targets.append(TargetEstimate(target_id=int(j), set=polygon_set_msg(geom)))
+        m.targets.append(TargetEstimate(target_id=int(j), set=target_set(geom)))
     rows = _sent_rows(delta)
     m.unexplored_sets = encoder.messages(rows) if encoder is not None else [tiled_set_msg(row) for row in rows]
     if not delta.full:
