@@ -161,10 +161,11 @@ def test_scaling_benchmark_prints_rows_and_a_table_with_every_nodes_usage(tmp_pa
     """benchmark --scaling on the paper preset, 2 s per case: one JSON row per case
     (in-process, lockstep, realtime) with the figures each node recorded itself."""
     r = subprocess.run([resolve("uav_search_tools", "benchmark"), "--scaling", "--presets", "paper", "--duration", "2",
-                        "--realtime-duration", "2", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+                        "--realtime-duration", "3", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr + r.stdout
     rows = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
     assert [row["run"] for row in rows] == ["in-process", "multi-process lockstep", "multi-process realtime"]
+    assert [row["simulated_s"] for row in rows] == [2.0, 2.0, 3.0]
     assert all(row["uavs"] == 4 and row["invariant_violations"] == 0 for row in rows)
     assert rows[0]["peak_rss_mib"] > 0 and rows[0]["uav_step_ms"] > 0
     for row in rows[1:]:

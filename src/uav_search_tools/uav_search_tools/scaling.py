@@ -128,7 +128,7 @@ def run_scaling(args):
     for p in presets:
         cases = [("in-process", lambda: in_fresh_process(inprocess_case, p, args.seed, args.duration))]
         if not args.in_process_only:
-            cases += [(m, lambda m=m: launcher_case(p, args.seed, d, m, os.path.join(args.out, f"scaling-{p}-{m}")))
+            cases += [(m, lambda m=m, d=d: launcher_case(p, args.seed, d, m, os.path.join(args.out, f"scaling-{p}-{m}")))
                       for m, d in (("lockstep", args.duration), ("realtime", args.realtime_duration or args.duration))]
         for _, case in cases:
             rows.append(case())
