@@ -70,26 +70,56 @@ def test_hosts_reach_each_other_over_the_bridge_and_vanish_on_close(namespaces):
                                                             text=True).stdout     # not an address of this host
     finally:
         network.close()
+    closed = _uptime()
     assert not any(_alive(p) for p in holders)
-    assert not _processes_in(names)
+    # a process in those namespaces started before the close would be a leftover (a later one
+    # would be in a namespace of another run that got the same id)
+    assert not [pid for pid in _processes_in(names) if _started(pid) < closed]
 
 
-def _processes_in(namespaces):
-    """PIDs of every process on the machine in one of these network namespaces."""
+def _processes_in(namespaces, run=None):
+    """PIDs of every process on the machine in one of these network namespaces (with
+    ``run``: only those of that run, by the UAVS_TEST_RUN its processes inherit; a
+    namespace's id may be reused by another run once the first one is gone)."""
     found = []
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
-            if os.readlink(f"/proc/{pid}/ns/net") in namespaces:
+            if os.readlink(f"/proc/{pid}/ns/net") in namespaces and (run is None or _of_run(pid, run)):
                 found.append(int(pid))
         except OSError:
             pass
     return found
 
 
+def _uptime():
+    with open("/proc/uptime") as f:
+        return float(f.read().split()[0])
+
+
+def _started(pid):
+    """When process ``pid`` started, in seconds since boot (as /proc/uptime counts)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return int(f.read().rsplit(")", 1)[1].split()[19]) / os.sysconf("SC_CLK_TCK")
+    except OSError:
+        return float("inf")
+
+
+def _of_run(pid, run):
+    """Does process ``pid`` belong to the netns run tagged ``run`` (see _netns)?"""
+    try:
+        with open(f"/proc/{pid}/environ", "rb") as f:
+            return f"UAVS_TEST_RUN={run}".encode() in f.read().split(b"\0")
+    except OSError:
+        return False
+
+
 def _netns(out, *extra, duration=12, uavs=4, **popen):
+    """The netns launcher; its processes are tagged UAVS_TEST_RUN=<out>, so that a check
+    for leftovers sees this run's alone, even beside another copy of the suite."""
     return subprocess.Popen([resolve("uav_search_tools", "netns"), "--seed", "2", "--duration", str(duration),
                              "--uavs", str(uavs), "--out", str(out), "--no-figures", *extra],
-                            start_new_session=True, **popen)
+                            start_new_session=True, env=dict(os.environ, UAVS_TEST_RUN=str(out)), **popen)
 
 
 def _nodes_once_up(out, p, steps=3):
@@ -178,25 +208,24 @@ def test_a_killed_netns_launcher_leaves_no_namespace_and_keeps_the_results(names
     p.kill()                                   # SIGKILL: the launcher cannot clean up itself
     p.wait()
     _wait_gone(list(kids))                     # PR_SET_PDEATHSIG: nodes and holders get SIGTERM
-    assert _processes_in(names) == []          # so no namespace, veth or bridge of the run is left
+    assert _processes_in(names, out) == []     # so no namespace, veth or bridge of the run is left
     assert subprocess.run(["ip", "-o", "link"], capture_output=True, text=True).stdout == links_before
     _interrupted_results(out)
 
 
-def _holders():
-    """PIDs of the namespace holders (hosts.py) alive on this machine."""
+def _holders(run):
+    """PIDs of the namespace holders (hosts.py) of the netns run ``run`` alive on this machine."""
     found = subprocess.run(["pgrep", "-f", "python.* -m uav_search_tools[.]hosts"], capture_output=True, text=True)
-    return set(found.stdout.split())
+    return {pid for pid in found.stdout.split() if _of_run(pid, run)}
 
 
 def test_a_network_that_cannot_be_set_up_is_reported_and_leaves_nothing(namespaces, tmp_path):
-    before = _holders()
     p = _netns(tmp_path / "bad", "--netem", "no-such-netem-option", stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                text=True)
     stdout, err = p.communicate(timeout=60)
     assert p.returncode == 2 and "cannot set up the hosts' network here: tc qdisc add" in err, err
     assert "Traceback" not in err and not (tmp_path / "bad" / "metrics.jsonl").exists()
-    assert _holders() <= before                # the namespaces made before the failure are gone
+    assert not _holders(tmp_path / "bad")      # the namespaces made before the failure are gone
 
 
 @pytest.fixture(scope="module")
