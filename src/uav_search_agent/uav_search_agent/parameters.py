@@ -85,8 +85,8 @@ AGENT_DOCS = {
                              "(1 with a recorder)", "", 0, 100),
     "keystore": Doc("the mission's keystore folder (`./uavs keys create`): this UAV's private key, the fleet's "
                     "public keys and the mission id; the node refuses to start without it", ""),
-    "stats_file": Doc("where to write this agent's delivery figures, CPU time and peak RSS (JSON) when it exits; "
-                      "'' for nowhere", ""),
+    "stats_file": Doc("where to write this agent's step phases, estimate gaps, rejections, CPU time and peak "
+                      "RSS (JSON) when it exits; '' for nowhere", ""),
     **BOUNDS_DOCS,
     "planner": Doc("the planner: mpc (the paper's SM-MPC, Sec. V), lawnmower (the survey baseline) or cover "
                    "(the certifying planner)", ""),
