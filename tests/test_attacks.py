@@ -547,6 +547,18 @@ def agent_property(data, g, call, make, name):
         assert_agent_unchanged(a, before)
 
 
+def check_property(name, example, **exercised_kw):
+    """Run ``example(data)`` on PROPERTY's generated examples, then check that they
+    exercised acceptance and the content rejections (``exercised``)."""
+    @PROPERTY
+    @given(st.data())
+    def run(data):
+        example(data)
+
+    run()
+    exercised(name, **exercised_kw)
+
+
 def fleet_key(sender):
     return sender if 0 <= sender <= 8 else 2
 
@@ -572,13 +584,8 @@ def test_property_observations_at_the_agent(paused):
         m.neighbours = data.draw(st.sampled_from([[2], [2], [1, 2], [2, 3], [2, 2]]))
         return raw_message(data, g, m, "observation", 0)
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        agent_property(data, g, g.agents[1].on_observation, make, "observations_at_the_agent")
-
-    run()
-    exercised("observations_at_the_agent")
+    check_property("observations_at_the_agent", lambda data: agent_property(
+        data, g, g.agents[1].on_observation, make, "observations_at_the_agent"))
 
 
 def test_property_estimates_at_the_agent(paused):
@@ -590,13 +597,8 @@ def test_property_estimates_at_the_agent(paused):
         m = random_estimate(data, template, a.step)
         return raw_message(data, g, m, "estimate", fleet_key(m.sender_id))
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        agent_property(data, g, g.agents[1].on_estimate, make, "estimates_at_the_agent")
-
-    run()
-    exercised("estimates_at_the_agent")
+    check_property("estimates_at_the_agent", lambda data: agent_property(
+        data, g, g.agents[1].on_estimate, make, "estimates_at_the_agent"))
 
 
 def test_property_plans_at_the_agent(paused):
@@ -608,13 +610,8 @@ def test_property_plans_at_the_agent(paused):
         m = random_plan(data, template, a.step)
         return raw_message(data, g, m, "plan", fleet_key(m.uav_id))
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        agent_property(data, g, g.agents[1].on_plan, make, "plans_at_the_agent")
-
-    run()
-    exercised("plans_at_the_agent")
+    check_property("plans_at_the_agent", lambda data: agent_property(
+        data, g, g.agents[1].on_plan, make, "plans_at_the_agent"))
 
 
 def test_property_mission_states_at_the_agent(paused):
@@ -636,17 +633,15 @@ def test_property_mission_states_at_the_agent(paused):
                                                      '{"dynamics.speed": 1%s}' % ("0" * 400), "1e999"]))
         return raw_message(data, g, m, "mission", 0)
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
+    def example(data):
         a = g.agents[1]
         a.mission, a.done, a.exit_code = template, False, 0      # each example from a running node...
         if data.draw(st.integers(0, 3)) == 0:                   # ...or one that has not had the mission yet
             a.mission = None
         agent_property(data, g, a.on_mission, make, "mission_states_at_the_agent")
 
-    run()
-    exercised("mission_states_at_the_agent", reasons=1)     # uav_model not a JSON object; the rest is the world's word
+    # reasons: uav_model not a JSON object; the rest is the world's word
+    check_property("mission_states_at_the_agent", example, reasons=1)
 
 
 def world_snapshot(w):
@@ -680,13 +675,8 @@ def test_property_controls_at_the_world(paused):
                            data.draw(st.one_of(NUMBERS, st.floats(-0.15, 0.15))))
         return raw_message(data, g, m, "control", i)
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        world_property(data, g, make, lambda w, i, raw: w.on_control(i, raw), "controls_at_the_world")
-
-    run()
-    exercised("controls_at_the_world")
+    check_property("controls_at_the_world", lambda data: world_property(
+        data, g, make, lambda w, i, raw: w.on_control(i, raw), "controls_at_the_world"))
 
 
 def test_property_estimates_at_the_world(paused):
@@ -699,13 +689,9 @@ def test_property_estimates_at_the_world(paused):
         m.sender_id = data.draw(st.sampled_from([i, i, i, m.sender_id]))
         return raw_message(data, g, m, "estimate", i)
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        world_property(data, g, make, lambda w, i, raw: w.on_estimate(i, raw), "estimates_at_the_world")
-
-    run()
-    exercised("estimates_at_the_world", reasons=2)     # its claimed sender and step: the receivers check the content
+    # reasons: its claimed sender and step; the receivers check the content
+    check_property("estimates_at_the_world", lambda data: world_property(
+        data, g, make, lambda w, i, raw: w.on_estimate(i, raw), "estimates_at_the_world"), reasons=2)
 
 
 def test_property_plans_at_the_world(paused):
@@ -718,10 +704,5 @@ def test_property_plans_at_the_world(paused):
         m.uav_id = data.draw(st.sampled_from([i, i, i, m.uav_id]))
         return raw_message(data, g, m, "plan", i)
 
-    @PROPERTY
-    @given(st.data())
-    def run(data):
-        world_property(data, g, make, lambda w, i, raw: w.on_plan(i, raw), "plans_at_the_world")
-
-    run()
-    exercised("plans_at_the_world")
+    check_property("plans_at_the_world", lambda data: world_property(
+        data, g, make, lambda w, i, raw: w.on_plan(i, raw), "plans_at_the_world"))

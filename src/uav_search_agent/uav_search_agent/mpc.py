@@ -295,16 +295,16 @@ class SmMpcPlanner:
     def _new_cells(self, keys, area, split=True):
         """Per state (its seen cells ``keys``): the cells its footprint sees that are
         still in ``_unseen`` (if ``split``), and ``area`` grown by their measure per cone."""
-        ncell, count, states = self.raster.nx * self.raster.ny, len(self.cones), keys
+        ncell, count, n = self.raster.nx * self.raster.ny, len(self.cones), len(keys)
         cells = np.concatenate(keys)
-        owner = np.repeat(np.arange(len(states)), [len(k) for k in keys])
+        owner = np.repeat(np.arange(n), [len(k) for k in keys])
         fresh = self._unseen[cells]
         cells, owner = cells[fresh], owner[fresh]
-        counts = np.bincount(owner * count + cells // ncell, minlength=len(states) * count)
-        grown = area + counts.reshape(len(states), count) * self.raster.cell ** 2
+        counts = np.bincount(owner * count + cells // ncell, minlength=n * count)
+        grown = area + counts.reshape(n, count) * self.raster.cell ** 2
         if not split:
             return None, grown
-        ends = np.cumsum(np.bincount(owner, minlength=len(states)))
+        ends = np.cumsum(np.bincount(owner, minlength=n))
         return [cells[a:b] for a, b in zip(np.r_[0, ends[:-1]], ends)], grown
 
     def _best_leaf(self, leaves, cones, points):

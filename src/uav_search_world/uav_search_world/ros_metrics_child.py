@@ -10,8 +10,8 @@ import sys
 
 from rclpy.serialization import deserialize_message
 
-from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.estimate_delta import DeltaReceiver
+from uav_search_agent.ros_codec import MessageError, SetDecoder
 from uav_search_agent.ros_messages import delta_from_msg
 from uav_search_agent.tiles import Tiling
 from uav_search_msgs.msg import SharedEstimate
