@@ -29,7 +29,7 @@ def ros_context():
 @pytest.fixture(scope="session")
 def keystore(tmp_path_factory):
     """A mission keystore for the world (0) and UAVs 1-8, as `./uavs keys create` makes it."""
-    from uav_search_agent.signing import create_keystore
+    from uav_search_agent.protocol.signing import create_keystore
     path = tmp_path_factory.mktemp("keys") / "keys"
     create_keystore(str(path), list(range(1, 9)))
     return str(path)

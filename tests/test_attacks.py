@@ -37,7 +37,7 @@ def rogue_node(g, ctx):
 
 
 def publisher(node, cls, topic):
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros.qos import STEP
     return node.create_publisher(cls, topic, STEP)
 
 
@@ -64,7 +64,7 @@ def all_explored(sender, step):
 
 def rogue_keystore(tmp_path, keystore):
     """Keys for the same ids and the same (public) mission id, not the fleet's."""
-    from uav_search_agent.signing import create_keystore, read_mission_id
+    from uav_search_agent.protocol.signing import create_keystore, read_mission_id
     path = str(tmp_path / "rogue_keys")
     create_keystore(path, list(range(1, 9)), mission_id=read_mission_id(keystore))
     return path
@@ -143,7 +143,7 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
     later step fails its signature; replayed unchanged it is a late estimate,
     fused by design (fusing an older valid estimate keeps the guarantee)."""
     from rclpy.serialization import deserialize_message, serialize_message
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
     g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
@@ -179,8 +179,8 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
 
 def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_path):
     """Targets 1-10 in a 1 m box with a genuine estimate's unexplored sets: unsigned, and signed by a rogue key."""
-    from uav_search_agent import ros_messages as mc
-    from uav_search_agent.ros_codec import polygon_set_msg
+    from uav_search_agent.ros import messages as mc
+    from uav_search_agent.ros.codec import polygon_set_msg
     from uav_search_msgs.msg import SharedEstimate, TargetEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
     base = undisturbed(ros_context, keystore, scenario)
@@ -209,7 +209,7 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
 def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, scenario, tmp_path):
     """Estimates claiming UAV 1 on /uav1/outbox/estimate: unsigned, signed by a rogue key,
     and signed by UAV 2's own key: the world verifies by UAV 1's key, relays none of them."""
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
     base = undisturbed(ros_context, keystore, scenario)
@@ -245,7 +245,7 @@ def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, sc
 def test_a_rogue_control_right_after_the_agents_own_is_never_applied(ros_context, keystore, scenario):
     """After each of UAV 1's controls, a rogue one for the same step with the largest
     input: unsigned, and signed by UAV 2's key. The world's UAV tracks are the undisturbed ones."""
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import ControlCommand
     base = undisturbed(ros_context, keystore, scenario)
     g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
@@ -279,8 +279,8 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
     """A compromised UAV 2 signs plans starting at x = 1e300, altitude 1e6 and 3000 m:
     rejected by bounds at the agent and at the world, quickly, without growing memory,
     and the mission runs as undisturbed (no step timed out, no wait timed out)."""
-    from uav_search_agent import ros_messages as mc
-    from uav_search_agent.dynamics import UavState
+    from uav_search_agent.ros import messages as mc
+    from uav_search_agent.model.dynamics import UavState
     from uav_search_msgs.msg import PlannedInputs
     base = undisturbed(ros_context, keystore, scenario)
     g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
@@ -327,7 +327,7 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
 
 def big_estimate(sender, step, template, targets=60, vertices=19999):
     """A well-formed estimate of about 19 MB: ``targets`` phantom targets with ``vertices``-vertex sets."""
-    from uav_search_agent.ros_codec import polygon_set_msg
+    from uav_search_agent.ros.codec import polygon_set_msg
     from uav_search_msgs.msg import TargetEstimate
     t = np.linspace(0, 2 * np.pi, vertices, endpoint=False)
     ring = shapely.Polygon(np.column_stack((150 + 50 * np.cos(t), 150 + 50 * np.sin(t))))
@@ -341,8 +341,9 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
                                                                                         scenario, monkeypatch):
     """Signed by a fleet key (a compromised UAV), sent to both agents and to the world:
     each rejects it by its size without deserializing it; the world relays nothing of it."""
-    from uav_search_agent import ros_messages as mc, ros_signing
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros import messages as mc
+    from uav_search_agent.ros import signing as ros_signing
+    from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
     deserialized = []
     real = ros_signing.deserialize_message
@@ -405,7 +406,7 @@ U32, U64 = 2**32 - 1, 2**64 - 1
 @pytest.fixture
 def paused(ros_context, keystore, scenario):
     """World + UAVs 1, 2 run until UAV 1 planned step 1, then stop spinning."""
-    from uav_search_agent.signing import load_signer
+    from uav_search_agent.protocol.signing import load_signer
     g = Graph(ros_context, keystore, scenario, [1, 2], 600.0)
     try:
         spin_until(g.ex, lambda: g.agents[1].step == 1 and g.agents[1].planned and g.agents[2].planned)
@@ -419,7 +420,7 @@ def raw_message(data, g, msg, kind, honest):
     """Bytes of ``msg`` (already randomised), signed mostly by ``honest`` (the key its
     sender field names), sometimes by another, unsigned, truncated or corrupted."""
     from rclpy.serialization import serialize_message
-    from uav_search_agent.ros_signing import signed_bytes_of
+    from uav_search_agent.ros.signing import signed_bytes_of
     how = data.draw(st.sampled_from(["signed"] * 6 + ["other key", "unsigned", "truncated", "corrupted", "garbage"]))
     if how == "garbage":
         cdr_header = b"\x00\x01\x00\x00"
@@ -522,7 +523,7 @@ OUTCOMES = {}      # test name -> Counter of "accepted" and of the rejections' c
 
 
 def outcome(name, node, rejected_now):
-    from uav_search_agent.rejections import category
+    from uav_search_agent.protocol.rejections import category
     OUTCOMES.setdefault(name, Counter())[
         category(node.rejections.last[1]) if rejected_now else "accepted"] += 1
 
@@ -589,7 +590,7 @@ def test_property_observations_at_the_agent(paused):
 
 
 def test_property_estimates_at_the_agent(paused):
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     g = paused
     template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
@@ -602,7 +603,7 @@ def test_property_estimates_at_the_agent(paused):
 
 
 def test_property_plans_at_the_agent(paused):
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     g = paused
     template = mc.plan_msg(2, 1, g.agents[2].agent.state, [0.0] * 6)
 
@@ -666,7 +667,7 @@ def world_property(data, g, make, callback, name):
 
 
 def test_property_controls_at_the_world(paused):
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     g = paused
 
     def make(data, i, k):
@@ -680,7 +681,7 @@ def test_property_controls_at_the_world(paused):
 
 
 def test_property_estimates_at_the_world(paused):
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     g = paused
     template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
@@ -695,7 +696,7 @@ def test_property_estimates_at_the_world(paused):
 
 
 def test_property_plans_at_the_world(paused):
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     g = paused
     template = mc.plan_msg(2, 1, g.agents[2].agent.state, [0.0] * 6)
 

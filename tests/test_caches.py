@@ -6,10 +6,11 @@ import struct
 import numpy as np
 import shapely
 
-from uav_search_agent import dynamics, tiles
-from uav_search_agent.dynamics import DynamicsParams, UavState
-from uav_search_agent.estimator import SetMembershipEstimator
-from uav_search_agent.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.model import dynamics
+from uav_search_agent.model import tiles
+from uav_search_agent.model.dynamics import DynamicsParams, UavState
+from uav_search_agent.estimation.estimator import SetMembershipEstimator
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from test_mpc import planner_with
 
 

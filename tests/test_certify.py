@@ -9,12 +9,12 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from uav_search_agent import lawnmower
-from uav_search_agent.dubins import PathFollower, line_points, path_points, shortest
-from uav_search_agent.dynamics import DynamicsParams, UavState, step
-from uav_search_agent.estimator import Estimate
-from uav_search_agent.seeker import ConeGeometry, SeekerParams
-from uav_search_agent.tiles import TiledSets, Tiling
+from uav_search_agent.planning import lawnmower
+from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
+from uav_search_agent.model.dynamics import DynamicsParams, UavState, step
+from uav_search_agent.estimation.estimator import Estimate
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_world.truth import area_at, step_metrics, summarize, time_to_certify
 
 REGION = (0.0, 0.0, 300.0, 300.0)

@@ -10,7 +10,7 @@ import pytest
 import shapely
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.estimate_delta import (DeltaReceiver, DeltaSender, EstimateDelta, PieceDigests, SharingParams,
+from uav_search_agent.estimation.estimate_delta import (DeltaReceiver, DeltaSender, EstimateDelta, PieceDigests, SharingParams,
                                              full_delta)
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 from uav_search_world.link_faults import LinkFaultParams
@@ -127,16 +127,16 @@ def delta_of(m, base_step, index):
 
 
 def decode(msg, m):
-    from uav_search_agent.ros_codec import SetDecoder
-    from uav_search_agent.ros_messages import delta_from_msg
+    from uav_search_agent.ros.codec import SetDecoder
+    from uav_search_agent.ros.messages import delta_from_msg
     tiling = m.agents[1].estimator.tiling
     return delta_from_msg(msg, tiling, 8, SetDecoder(tiling.region, tiling))
 
 
 def test_a_delta_message_round_trips_and_its_malformed_variants_are_rejected():
-    from uav_search_agent.ros_codec import MessageError
-    from uav_search_agent.ros_codec import tiled_set_msg
-    from uav_search_agent.ros_messages import estimate_msg
+    from uav_search_agent.ros.codec import MessageError
+    from uav_search_agent.ros.codec import tiled_set_msg
+    from uav_search_agent.ros.messages import estimate_msg
     m = mission(8, 3.0, 20)
     for _ in range(m.steps):
         m.step()

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from shapely.geometry import Point
 
-from uav_search_agent.cones import classify, paper_cones, unit
-from uav_search_agent.dynamics import DynamicsParams, UavState, step
-from uav_search_agent.seeker import ConeGeometry, SeekerParams, footprint_corners, fov_orientation, reach
+from uav_search_agent.model.cones import classify, paper_cones, unit
+from uav_search_agent.model.dynamics import DynamicsParams, UavState, step
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams, footprint_corners, fov_orientation, reach
 
 SEEKER = SeekerParams()
 

@@ -18,8 +18,9 @@ MSG_TYPES = ["PolygonSet", "UavState", "ControlCommand", "PlannedInputs", "Detec
 
 def sample(name):
     """A message of each type with non-default content."""
-    from uav_search_agent.dynamics import UavState
-    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
+    from uav_search_agent.model.dynamics import UavState
+    from uav_search_agent.ros import codec as mcodec
+    from uav_search_agent.ros import messages as mc
     import uav_search_msgs.msg as m
     s = UavState(10.5, -3.25, 100.0, heading=0.7, yaw_rate=0.1, yaw_rate_derivative=-0.05)
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
@@ -42,8 +43,8 @@ def sample(name):
     if name == "TargetEstimate":
         return m.TargetEstimate(target_id=9, set=mcodec.polygon_set_msg(poly))
     if name == "SharedEstimate":
-        from uav_search_agent.estimator import Estimate
-        from uav_search_agent.tiles import TiledSets, Tiling
+        from uav_search_agent.estimation.estimator import Estimate
+        from uav_search_agent.model.tiles import TiledSets, Tiling
         t = TiledSets.full(Tiling((0, 0, 300, 300), 50.0), 8)
         t.subtract([box(40, 40, 120, 90)] * 8)
         return mc.estimate_msg(3, 42, Estimate({9: box(1, 1, 4, 4)}, t))
@@ -99,7 +100,8 @@ def _with_nan():
 
 
 def test_polygon_set_round_trip_through_the_encoding():
-    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
+    from uav_search_agent.ros import codec as mcodec
+    from uav_search_agent.ros import messages as mc
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
     back = mcodec.polygon_set_from_msg(sample("PolygonSet"), (0, 0, 300, 300))
     assert back.equals_exact(poly, 0.0)
@@ -122,7 +124,8 @@ def test_polygon_set_round_trip_through_the_encoding():
 ])
 def test_malformed_polygon_payload_is_rejected(corrupt, reason):
     """Through the decoder every receiver uses (the tiled form: a collection of members)."""
-    from uav_search_agent import ros_codec as mcodec, ros_messages as mc
+    from uav_search_agent.ros import codec as mcodec
+    from uav_search_agent.ros import messages as mc
     msg = sample("PolygonSet")
     corrupt(msg)
     with pytest.raises(mcodec.MessageError, match=reason):

@@ -9,9 +9,9 @@ import pytest
 import shapely
 
 from uav_search_agent.agent import Agent, AgentParams
-from uav_search_agent.cones import unit
-from uav_search_agent.dynamics import UavState
-from uav_search_agent.estimator import EstimatorParams
+from uav_search_agent.model.cones import unit
+from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.estimation.estimator import EstimatorParams
 from uav_search_tools.runner import Mission, MissionParams, agent_params_for
 from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
 from uav_search_world.truth import invariant_violations

@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from uav_search_agent.signing import load_signer, load_verifier, read_mission_id
+from uav_search_agent.protocol.signing import load_signer, load_verifier, read_mission_id
 from uav_search_tools.keys import main
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")

@@ -1,15 +1,15 @@
-"""Bounds on inbound fields (uav_search_agent.message_bounds), property-tested."""
+"""Bounds on inbound fields (uav_search_agent.protocol.message_bounds), property-tested."""
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from uav_search_agent.dynamics import DynamicsParams, UavState, step as dynamics_step
-from uav_search_agent.message_bounds import (STATE_FIELDS, MessageBounds, OutOfBounds, check_input, check_inputs,
+from uav_search_agent.model.dynamics import DynamicsParams, UavState, step as dynamics_step
+from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, MessageBounds, OutOfBounds, check_input, check_inputs,
                                              check_message_bytes, check_state, check_step, check_target_ids,
                                              check_vertex_count, planar_margin)
-from uav_search_agent.seeker import SeekerParams, reach
+from uav_search_agent.model.seeker import SeekerParams, reach
 
 B, D, S = MessageBounds(), DynamicsParams(), SeekerParams()
 REGION = (0.0, 0.0, 300.0, 300.0)

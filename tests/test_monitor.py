@@ -11,9 +11,9 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from uav_search_agent.estimator import Estimate
-from uav_search_agent.polygons import EMPTY
-from uav_search_agent.tiles import TiledSets, Tiling
+from uav_search_agent.estimation.estimator import Estimate
+from uav_search_agent.model.polygons import EMPTY
+from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_world.truth import fig5_metrics, invariant_violations, step_metrics
 
 SEED = 1

@@ -7,10 +7,10 @@ import shapely
 from shapely.geometry import box
 
 from uav_search_agent.agent import Agent, AgentParams
-from uav_search_agent.dynamics import UavState
-from uav_search_agent.mpc import UnexploredRaster
-from uav_search_agent.polygons import EMPTY
-from uav_search_agent.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.planning.mpc import UnexploredRaster
+from uav_search_agent.model.polygons import EMPTY
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 
 

@@ -12,7 +12,7 @@ from helpers import spin_until
 
 def make_scenario(tmp_path, uavs, targets=None):
     """A saved scenario with the given UAV states [(id, x, y, heading)]."""
-    from uav_search_agent.dynamics import UavState
+    from uav_search_agent.model.dynamics import UavState
     from uav_search_world.scenario import ScenarioParams, generate
     base = generate(5, ScenarioParams(uav_count=len(uavs)))
     base.uavs = [(i, UavState(x, y, 100.0, heading=h)) for i, x, y, h in uavs]
@@ -31,7 +31,7 @@ class Graph:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
-        from uav_search_agent.agent_node import AgentNode
+        from uav_search_agent.ros.agent_node import AgentNode
         from uav_search_world.world_node import WorldNode
         from uav_search_msgs.msg import CommunicationGraph, MissionMetrics, PlannedInputs, SharedEstimate
         params = [Parameter("scenario_file", value=scenario_file), Parameter("duration", value=float(duration)),
@@ -155,8 +155,8 @@ def bad_deltas(good):
 
 def signed(keystore, sender, msg, kind, step):
     """Raw bytes of ``msg`` signed with ``sender``'s key from the keystore (0: the world)."""
-    from uav_search_agent.ros_signing import signed_bytes_of
-    from uav_search_agent.signing import load_signer
+    from uav_search_agent.ros.signing import signed_bytes_of
+    from uav_search_agent.protocol.signing import load_signer
     return signed_bytes_of(msg, kind, step, load_signer(keystore, sender))
 
 
@@ -166,7 +166,7 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
     import copy
     import shapely
     from rclpy.serialization import serialize_message
-    from uav_search_agent import ros_messages as mc
+    from uav_search_agent.ros import messages as mc
     from uav_search_msgs.msg import ControlCommand, Detection
     uavs = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]
     path, _ = make_scenario(tmp_path, uavs)
@@ -319,14 +319,14 @@ def parse_summary_line(line):
 
 def test_readable_summary_matches_the_sets_and_agents_leave_when_the_mission_ends(ros_context, tmp_path, keystore):
     import shapely
-    from uav_search_agent.polygons import summary_of
+    from uav_search_agent.model.polygons import summary_of
     from uav_search_msgs.msg import EstimateSummary, MissionState
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 120.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)
     g = Graph(ros_context, keystore, path, [1, 2], duration=5.0)
     summaries, states = [], []
     g.probe.create_subscription(EstimateSummary, "/uav1/estimate_summary", summaries.append, 100)
-    from uav_search_agent.ros_qos import latched
+    from uav_search_agent.ros.qos import latched
     g.probe.create_subscription(MissionState, "/world/mission", states.append, latched())
     try:
         g.run_to_end()
@@ -356,7 +356,7 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
     end on control_timeout, then UAV 2 is lost-link and not waited for; UAV 1,
     its neighbour, plans after wait_timeout at step 0 and 1 and then no longer waits."""
     import rclpy
-    from uav_search_agent.ros_qos import STEP
+    from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 100.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)

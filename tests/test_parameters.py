@@ -21,7 +21,7 @@ def flat_yaml(blocks):
 
 def make_node(name, ctx, tmp_path, overrides=(), keystore=None):
     from rclpy.parameter import Parameter
-    from uav_search_agent.agent_node import AgentNode
+    from uav_search_agent.ros.agent_node import AgentNode
     from uav_search_tools.recorder_node import RecorderNode
     from uav_search_tools.watch_node import WatchNode
     from uav_search_world.world_node import WorldNode

@@ -7,9 +7,9 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon, box
 
-from uav_search_agent.polygons import (MAX_WKB_BYTES, PolygonSetError, from_wkb, outer_simplify, summary, to_wkb,
+from uav_search_agent.model.polygons import (MAX_WKB_BYTES, PolygonSetError, from_wkb, outer_simplify, summary, to_wkb,
                                        vertex_count)
-from uav_search_agent.tiles import TiledSets, Tiling
+from uav_search_agent.model.tiles import TiledSets, Tiling
 
 REGION = (0.0, 0.0, 300.0, 300.0)
 
@@ -98,9 +98,9 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
     """The sender's encoder gives the uncached bytes; the receivers' decoder (member
     cache, home tiles, a tiny capacity that forces evictions) rebuilds exactly the
     sender's pieces, step after step."""
-    from uav_search_agent.estimator import Estimate
-    from uav_search_agent.ros_codec import SetDecoder, SetEncoder, tiled_set_msg
-    from uav_search_agent.ros_messages import estimate_from_msg, estimate_msg
+    from uav_search_agent.estimation.estimator import Estimate
+    from uav_search_agent.ros.codec import SetDecoder, SetEncoder, tiled_set_msg
+    from uav_search_agent.ros.messages import estimate_from_msg, estimate_msg
     tiling = Tiling(REGION, 50.0)
     encoder = SetEncoder()
     cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)

@@ -79,8 +79,8 @@ def test_preset_generates_valid_scenarios_the_world_accepts(name):
 def test_nodes_read_the_preset_file_as_the_in_process_runner_does(ros_context, tmp_path, name):
     """rcl parses mission.yaml then the preset (--params-file twice): the world draws the
     runner's scenario, the agents learn the fleet and the bounds from the file."""
-    from uav_search_agent.agent_node import AgentNode
-    from uav_search_agent.signing import create_keystore
+    from uav_search_agent.ros.agent_node import AgentNode
+    from uav_search_agent.protocol.signing import create_keystore
     from uav_search_tools.presets import mission_file
     from uav_search_tools.runner import preset_scenario
     from uav_search_world.world_node import WorldNode

@@ -11,7 +11,7 @@ import pytest
 import shapely
 
 from test_ros_run import resolve
-from uav_search_agent.polygons import members
+from uav_search_agent.model.polygons import members
 
 DURATION = 10.0      # s, 20 steps
 
@@ -155,9 +155,9 @@ def glob_summaries(out):
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     from rclpy.serialization import deserialize_message
-    from uav_search_agent.ros_codec import SetDecoder
-    from uav_search_agent.estimate_delta import DeltaReceiver
-    from uav_search_agent.ros_messages import delta_from_msg
+    from uav_search_agent.ros.codec import SetDecoder
+    from uav_search_agent.estimation.estimate_delta import DeltaReceiver
+    from uav_search_agent.ros.messages import delta_from_msg
     from uav_search_msgs.msg import SharedEstimate
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load, read_jsonl

@@ -25,9 +25,9 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon, box
 
-from uav_search_agent.estimator import Estimate, EstimatorParams, SetMembershipEstimator
-from uav_search_agent.polygons import EMPTY, outer_simplify, vertex_count
-from uav_search_agent.tiles import TiledSets, Tiling
+from uav_search_agent.estimation.estimator import Estimate, EstimatorParams, SetMembershipEstimator
+from uav_search_agent.model.polygons import EMPTY, outer_simplify, vertex_count
+from uav_search_agent.model.tiles import TiledSets, Tiling
 
 REGION = (0.0, 0.0, 300.0, 300.0)
 TOL = 0.25
@@ -119,8 +119,8 @@ def test_a_simplified_target_set_at_the_border_stays_in_the_region_and_is_accept
     """A 400-vertex set on the corner of X_T, simplified: grown by up to 2 t it would stick
     out of X_T, and every receiver rejects a set outside the region (the whole estimate
     with it). Clipped to X_T it stays sound: every true target lies in X_T."""
-    from uav_search_agent.ros_codec import SetDecoder
-    from uav_search_agent.ros_messages import estimate_from_msg, estimate_msg
+    from uav_search_agent.ros.codec import SetDecoder
+    from uav_search_agent.ros.messages import estimate_from_msg, estimate_msg
     xs = np.linspace(0, 8, 401)
     saw = Polygon([(0, 0), (8, 0)] + [(x, 5.0 + 0.05 * (k % 2)) for k, x in enumerate(xs)][::-1])
     est = SetMembershipEstimator(8)

@@ -1,4 +1,4 @@
-"""Ed25519 message signing and the keystore (uav_search_agent.signing)."""
+"""Ed25519 message signing and the keystore (uav_search_agent.protocol.signing)."""
 import array
 import itertools
 import os
@@ -9,7 +9,7 @@ import pytest
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 
-from uav_search_agent.signing import (KeystoreError, SignatureError, Signer, Verifier, benchmark, create_keystore,
+from uav_search_agent.protocol.signing import (KeystoreError, SignatureError, Signer, Verifier, benchmark, create_keystore,
                                       load_signer, load_verifier, read_mission_id, signed_bytes)
 
 

@@ -106,7 +106,7 @@ def test_results_writer_keeps_every_step_on_disk_and_marks_the_outcome(tmp_path)
 
 
 def test_rejections_are_counted_per_reason_and_logged_without_flooding():
-    from uav_search_agent.rejections import RejectionLog
+    from uav_search_agent.protocol.rejections import RejectionLog
     lines, now = [], [0.0]
     log = RejectionLog(lines.append, interval=5.0, clock=lambda: now[0])
     for k in range(40):                                  # a 20 Hz publisher for 2 s

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from uav_search_agent.dynamics import UavState
-from uav_search_agent.seeker import ConeGeometry, SeekerParams, reach
+from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams, reach
 from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
 from uav_search_world.visibility import detectable_cones, ground_shadows, line_of_sight, shadow
 from uav_search_world.world import World, WorldParams

@@ -17,6 +17,6 @@ setup(
     description="One UAV of uav-search: set-membership estimator, SM-MPC and the node wrapping them.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
-        "agent = uav_search_agent.agent_node:main",
+        "agent = uav_search_agent.ros.agent_node:main",
     ]},
 )

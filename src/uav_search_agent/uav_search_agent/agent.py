@@ -5,14 +5,14 @@ observe -> share estimate (a delta, estimate_delta.py) -> fuse neighbours' estim
 """
 from dataclasses import dataclass, field
 
-from .cones import paper_cones
-from .cover import CoverParams, CoverPlanner
-from .dynamics import DynamicsParams
-from .estimate_delta import DeltaReceiver, DeltaSender, PieceDigests, SharingParams
-from .estimator import EstimatorParams, SetMembershipEstimator
-from .lawnmower import LawnmowerParams, LawnmowerPlanner
-from .mpc import MpcParams, SmMpcPlanner
-from .seeker import ConeGeometry, SeekerParams
+from uav_search_agent.model.cones import paper_cones
+from uav_search_agent.planning.cover import CoverParams, CoverPlanner
+from uav_search_agent.model.dynamics import DynamicsParams
+from uav_search_agent.estimation.estimate_delta import DeltaReceiver, DeltaSender, PieceDigests, SharingParams
+from uav_search_agent.estimation.estimator import EstimatorParams, SetMembershipEstimator
+from uav_search_agent.planning.lawnmower import LawnmowerParams, LawnmowerPlanner
+from uav_search_agent.planning.mpc import MpcParams, SmMpcPlanner
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 
 PLANNERS = ("mpc", "lawnmower", "cover")
 

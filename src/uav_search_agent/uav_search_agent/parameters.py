@@ -2,13 +2,13 @@
 and the model's (``AgentParams``), each described once with its range.
 
 Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
-means and which values it takes. ros_params turns both into ROS parameter
+means and which values it takes. ros.params turns both into ROS parameter
 declarations with descriptors; docs/parameters.md lists the same names.
 """
 from dataclasses import dataclass
 import math
 
-from .params_io import Doc, flatten
+from uav_search_agent.params_io import Doc, flatten
 
 PI = math.pi
 

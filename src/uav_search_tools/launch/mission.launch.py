@@ -22,8 +22,8 @@ from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from uav_search_agent.dynamics import DynamicsParams
-from uav_search_agent.signing import create_keystore
+from uav_search_agent.model.dynamics import DynamicsParams
+from uav_search_agent.protocol.signing import create_keystore
 from uav_search_tools.presets import DEFAULT, PRESETS, load_preset
 
 SHARE = get_package_share_directory("uav_search_tools")

@@ -5,7 +5,7 @@ beside the map with a cursor at the frame's time."""
 import numpy as np
 import shapely
 
-from uav_search_agent.seeker import SeekerParams, footprint_corners
+from uav_search_agent.model.seeker import SeekerParams, footprint_corners
 
 from .figures import _add, _frame, _obstacles, colour, plt
 

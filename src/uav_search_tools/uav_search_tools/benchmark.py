@@ -24,7 +24,7 @@ import numpy as np
 from uav_search_world.scenario import ScenarioParams, generate
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.estimate_delta import SharingParams
+from uav_search_agent.estimation.estimate_delta import SharingParams
 
 from .runner import Mission, MissionParams
 from .scaling import add_arguments as add_scaling_arguments, run_scaling

@@ -18,7 +18,7 @@ import sys
 
 from cryptography.hazmat.primitives import serialization
 
-from uav_search_agent.signing import KeystoreError, create_keystore, export_keystore, load_verifier
+from uav_search_agent.protocol.signing import KeystoreError, create_keystore, export_keystore, load_verifier
 
 MAX_UAVS = 1000          # ScenarioParams.uav_count's cap
 

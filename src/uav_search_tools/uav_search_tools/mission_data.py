@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from uav_search_agent.polygons import from_wkb
+from uav_search_agent.model.polygons import from_wkb
 
 
 @dataclass

@@ -17,7 +17,7 @@ import json
 import os
 import sys
 
-from uav_search_agent.signing import export_keystore
+from uav_search_agent.protocol.signing import export_keystore
 
 from .dds_profile import fastdds_profile, profile_env
 from .hosts import Network, NamespacesUnavailable

@@ -1,5 +1,5 @@
 """Parameters of the tools' nodes (recorder, watch), ROS-free: defaults in the
-dataclasses, meanings and ranges in DOCS (ros_params makes the descriptors)."""
+dataclasses, meanings and ranges in DOCS (ros.params makes the descriptors)."""
 from dataclasses import dataclass
 
 from uav_search_agent.params_io import Doc

@@ -5,7 +5,7 @@ checks that it is up to date."""
 import sys
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.message_bounds import MessageBounds
+from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.parameters import AGENT_DOCS, BOUNDS_DOCS, AgentNodeParams
 from uav_search_agent.params_io import flatten
 from uav_search_world.link_faults import LinkFaultParams

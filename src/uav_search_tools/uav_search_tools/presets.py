@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import os
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.message_bounds import MessageBounds
+from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.params_io import build, flatten, read_params_file
 from uav_search_world.scenario import ScenarioParams
 from uav_search_world.world import WorldParams

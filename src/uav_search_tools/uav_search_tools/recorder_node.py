@@ -15,9 +15,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from uav_search_agent.params_io import build
-from uav_search_agent.ros_main import run
-from uav_search_agent.ros_params import declare_all
-from uav_search_agent.ros_qos import monitor
+from uav_search_agent.ros.main import run
+from uav_search_agent.ros.params import declare_all
+from uav_search_agent.ros.qos import monitor
 from uav_search_msgs.msg import CommunicationGraph
 
 from . import recording
@@ -79,7 +79,7 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
-    # ros_main.run: spin until complete; a signal closes the recording as it is
+    # ros.main.run: spin until complete; a signal closes the recording as it is
     exit_code = 0
 
     @property

@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from uav_search_agent.estimator import EstimatorParams
+from uav_search_agent.estimation.estimator import EstimatorParams
 
 
 WORLD_TOPICS = (("/clock", "rosgraph_msgs/msg/Clock"),
@@ -108,10 +108,10 @@ def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size)
     deltas applied in order rebuild its whole state (``tile_size``: the agents'
     estimator.tile_size); a step over a gap is left out."""
     import shapely
-    from uav_search_agent.estimate_delta import DeltaReceiver
-    from uav_search_agent.ros_codec import MessageError, SetDecoder
-    from uav_search_agent.ros_messages import delta_from_msg
-    from uav_search_agent.tiles import Tiling
+    from uav_search_agent.estimation.estimate_delta import DeltaReceiver
+    from uav_search_agent.ros.codec import MessageError, SetDecoder
+    from uav_search_agent.ros.messages import delta_from_msg
+    from uav_search_agent.model.tiles import Tiling
     from uav_search_world.ros_messages import metrics_from_msg
     store = typestore()
     truth, metrics, estimates = {}, {}, {}

@@ -25,9 +25,9 @@ import signal
 import sys
 import time
 
-from uav_search_agent.dynamics import DynamicsParams
+from uav_search_agent.model.dynamics import DynamicsParams
 from uav_search_agent.params_io import read_params_file, write_params_file
-from uav_search_agent.signing import create_keystore
+from uav_search_agent.protocol.signing import create_keystore
 from uav_search_world.scenario import Scenario
 
 from .presets import add_preset_argument, load_preset, mission_file

@@ -18,13 +18,13 @@ from types import SimpleNamespace
 from rclpy.node import Node
 
 from uav_search_agent.params_io import build
-from uav_search_agent.ros_codec import MessageError, SetDecoder
-from uav_search_agent.ros_main import run
-from uav_search_agent.estimate_delta import DeltaReceiver
-from uav_search_agent.ros_messages import delta_from_msg
-from uav_search_agent.ros_params import declare_all
-from uav_search_agent.ros_qos import monitor
-from uav_search_agent.tiles import Tiling
+from uav_search_agent.ros.codec import MessageError, SetDecoder
+from uav_search_agent.ros.main import run
+from uav_search_agent.estimation.estimate_delta import DeltaReceiver
+from uav_search_agent.ros.messages import delta_from_msg
+from uav_search_agent.ros.params import declare_all
+from uav_search_agent.ros.qos import monitor
+from uav_search_agent.model.tiles import Tiling
 from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, SharedEstimate
 from uav_search_world.truth import CERTIFY_FRACTION, invariant_violations
 
@@ -59,7 +59,7 @@ def render(rows, metrics=None, colour=False):
 
 
 class WatchNode(Node):
-    done, exit_code = False, 0          # runs until stopped (ros_main.run)
+    done, exit_code = False, 0          # runs until stopped (ros.main.run)
 
     def __init__(self, **kwargs):
         super().__init__("watch", **kwargs)

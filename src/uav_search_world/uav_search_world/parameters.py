@@ -2,7 +2,7 @@
 the scenario's, the world's and the UAV model's, each described once.
 
 Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
-means and which values it takes (ros_params makes the descriptors).
+means and which values it takes (ros.params makes the descriptors).
 """
 from dataclasses import dataclass
 import math

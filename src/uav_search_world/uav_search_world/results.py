@@ -13,7 +13,7 @@ Nothing measured is lost: whatever stops a mission, what it had is on disk.
 import json
 import os
 
-from uav_search_agent.polygons import to_wkb
+from uav_search_agent.model.polygons import to_wkb
 
 STATUSES = ("completed", "interrupted", "aborted")
 

@@ -7,7 +7,7 @@ import numpy as np
 from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uav_search_agent.ros_markers import clear_marker, marker
+from uav_search_agent.ros.markers import clear_marker, marker
 
 
 def world_markers(obstacles, targets, states, footprints, stamp):

@@ -6,8 +6,8 @@ from builtin_interfaces.msg import Time
 from uav_search_msgs.msg import (CommunicationGraph, Detection, GroundTruth, MissionMetrics, MissionState,
                                  Observation, Obstacle, TargetTruth)
 
-from uav_search_agent.ros_codec import polygon_set_msg
-from uav_search_agent.ros_messages import state_msg
+from uav_search_agent.ros.codec import polygon_set_msg
+from uav_search_agent.ros.messages import state_msg
 
 
 def sim_time(k, period):

@@ -10,10 +10,10 @@ import sys
 
 from rclpy.serialization import deserialize_message
 
-from uav_search_agent.estimate_delta import DeltaReceiver
-from uav_search_agent.ros_codec import MessageError, SetDecoder
-from uav_search_agent.ros_messages import delta_from_msg
-from uav_search_agent.tiles import Tiling
+from uav_search_agent.estimation.estimate_delta import DeltaReceiver
+from uav_search_agent.ros.codec import MessageError, SetDecoder
+from uav_search_agent.ros.messages import delta_from_msg
+from uav_search_agent.model.tiles import Tiling
 from uav_search_msgs.msg import SharedEstimate
 
 from .child_process import serve

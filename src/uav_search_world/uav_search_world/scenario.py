@@ -10,8 +10,8 @@ import numpy as np
 import shapely
 import yaml
 
-from uav_search_agent.dynamics import UavState
-from uav_search_agent.seeker import ConeGeometry, SeekerParams, reach
+from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams, reach
 
 from .visibility import detectable_cones
 

@@ -9,7 +9,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from uav_search_agent.seeker import ConeGeometry
+from uav_search_agent.model.seeker import ConeGeometry
 
 
 def line_of_sight(origins, targets, boxes):

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_agent.dynamics import DynamicsParams, step as dynamics_step
-from uav_search_agent.estimator import EstimatorParams
-from uav_search_agent.seeker import SeekerParams, footprint_corners
+from uav_search_agent.model.dynamics import DynamicsParams, step as dynamics_step
+from uav_search_agent.estimation.estimator import EstimatorParams
+from uav_search_agent.model.seeker import SeekerParams, footprint_corners
 
 from .visibility import line_of_sight
 

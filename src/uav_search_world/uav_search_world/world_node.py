@@ -15,20 +15,20 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.dynamics import DynamicsParams
-from uav_search_agent.estimator import EstimatorParams
-from uav_search_agent.message_bounds import MessageBounds
+from uav_search_agent.model.dynamics import DynamicsParams
+from uav_search_agent.estimation.estimator import EstimatorParams
+from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.parameters import uav_model
 from uav_search_agent.params_io import build
-from uav_search_agent.rejections import RejectionLog
-from uav_search_agent.ros_codec import MessageError
-from uav_search_agent.ros_main import run
-from uav_search_agent.ros_messages import Limits, control_from_msg, plan_from_msg
-from uav_search_agent.ros_params import declare_all
-from uav_search_agent.ros_qos import STEP, latched
-from uav_search_agent.ros_signing import signed_bytes_of, verified
-from uav_search_agent.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
-from uav_search_agent.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.protocol.rejections import RejectionLog
+from uav_search_agent.ros.codec import MessageError
+from uav_search_agent.ros.main import run
+from uav_search_agent.ros.messages import Limits, control_from_msg, plan_from_msg
+from uav_search_agent.ros.params import declare_all
+from uav_search_agent.ros.qos import STEP, latched
+from uav_search_agent.ros.signing import signed_bytes_of, verified
+from uav_search_agent.protocol.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from uav_search_agent.usage import process_usage
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
                                  Observation, PlannedInputs, SharedEstimate)

@@ -12,14 +12,14 @@ import shapely
 from uav_search_msgs.msg import (ControlCommand, EstimateSummary, PlannedInputs, SharedEstimate, TargetEstimate,
                                  UavState as UavStateMsg)
 
-from .dynamics import UavState
-from .estimate_delta import DIGEST_BYTES, EstimateDelta, full_delta
-from .estimator import Estimate
-from .message_bounds import (STATE_FIELDS, OutOfBounds, check_base_step, check_digest, check_input, check_inputs,
+from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.estimation.estimate_delta import DIGEST_BYTES, EstimateDelta, full_delta
+from uav_search_agent.estimation.estimator import Estimate
+from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_base_step, check_digest, check_input, check_inputs,
                              check_piece_index, check_state, check_step, check_target_ids)
-from .polygons import EMPTY, plain, summary, summary_of
-from .ros_codec import MessageError, polygon_set_msg, tiled_set_msg
-from .tiles import TiledSets
+from uav_search_agent.model.polygons import EMPTY, plain, summary, summary_of
+from uav_search_agent.ros.codec import MessageError, polygon_set_msg, tiled_set_msg
+from uav_search_agent.model.tiles import TiledSets
 
 MAX_TARGETS = 256          # a hard cap where no bounds are given (the world's metrics)
 

@@ -7,7 +7,7 @@ reason instead of being silently ignored.
 """
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from .params_io import flatten, undocumented
+from uav_search_agent.params_io import flatten, undocumented
 
 
 def descriptor(name, default, doc):

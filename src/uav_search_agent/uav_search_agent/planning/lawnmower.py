@@ -26,8 +26,8 @@ import math
 import numpy as np
 from shapely.geometry import LineString
 
-from .dubins import PathFollower, line_points, path_points, shortest
-from .dynamics import UavState
+from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
+from uav_search_agent.model.dynamics import UavState
 
 HEADINGS = {"E": 0.0, "N": math.pi / 2, "W": math.pi, "S": -math.pi / 2}
 

@@ -39,22 +39,22 @@ import shapely
 from uav_search_msgs.msg import ControlCommand, EstimateSummary, MissionState, Observation, PlannedInputs, SharedEstimate
 from visualization_msgs.msg import MarkerArray
 
-from .agent import Agent, AgentParams
-from .message_bounds import MessageBounds
-from .percentiles import figures_ms
-from .parameters import AGENT_DOCS, AgentNodeParams, model_mismatch, uav_model
-from .params_io import build
-from .rejections import RejectionLog
-from .ros_codec import MessageError, SetDecoder, SetEncoder
-from .ros_main import run
-from .ros_markers import estimate_markers
-from .ros_messages import (Limits, control_msg, delta_from_msg, detections_from_msg, estimate_msg,
+from uav_search_agent.agent import Agent, AgentParams
+from uav_search_agent.protocol.message_bounds import MessageBounds
+from uav_search_agent.percentiles import figures_ms
+from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams, model_mismatch, uav_model
+from uav_search_agent.params_io import build
+from uav_search_agent.protocol.rejections import RejectionLog
+from uav_search_agent.ros.codec import MessageError, SetDecoder, SetEncoder
+from uav_search_agent.ros.main import run
+from uav_search_agent.ros.markers import estimate_markers
+from uav_search_agent.ros.messages import (Limits, control_msg, delta_from_msg, detections_from_msg, estimate_msg,
                            estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg, step_of)
-from .ros_params import declare_all
-from .ros_qos import STEP, latched
-from .ros_signing import signed_bytes_of, verified
-from .signing import WORLD_ID, load_signer, load_verifier
-from .usage import process_usage
+from uav_search_agent.ros.params import declare_all
+from uav_search_agent.ros.qos import STEP, latched
+from uav_search_agent.ros.signing import signed_bytes_of, verified
+from uav_search_agent.protocol.signing import WORLD_ID, load_signer, load_verifier
+from uav_search_agent.usage import process_usage
 
 
 class AgentNode(Node):

@@ -14,8 +14,8 @@ import math
 import shapely
 from shapely.geometry import box
 
-from .polygons import EMPTY, outer_simplify, polygonal
-from .tiles import TiledSets, Tiling
+from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal
+from uav_search_agent.model.tiles import TiledSets, Tiling
 
 
 @dataclass(frozen=True)

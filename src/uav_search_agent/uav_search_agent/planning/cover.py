@@ -25,11 +25,11 @@ import math
 import numpy as np
 import shapely
 
-from . import lawnmower
-from .dubins import PathFollower, line_points, path_points, shortest
-from .dynamics import rollout
-from .mpc import FootprintTemplates, UnexploredRaster
-from .seeker import reach
+from uav_search_agent.planning import lawnmower
+from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
+from uav_search_agent.model.dynamics import rollout
+from uav_search_agent.planning.mpc import FootprintTemplates, UnexploredRaster
+from uav_search_agent.model.seeker import reach
 
 HEADINGS = (0.0, math.pi / 2, math.pi, -math.pi / 2)      # E, N, W, S
 NAMES = ("E", "N", "W", "S")

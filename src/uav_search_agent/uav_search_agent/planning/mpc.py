@@ -12,9 +12,9 @@ import math
 import numpy as np
 import shapely
 
-from .cones import classify
-from .dynamics import rollout, step
-from .seeker import footprint_corners, fov_orientation, reach
+from uav_search_agent.model.cones import classify
+from uav_search_agent.model.dynamics import rollout, step
+from uav_search_agent.model.seeker import footprint_corners, fov_orientation, reach
 
 
 @dataclass(frozen=True)

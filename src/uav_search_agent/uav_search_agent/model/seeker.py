@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from .cones import paper_cones
+from uav_search_agent.model.cones import paper_cones
 
 
 @dataclass(frozen=True)

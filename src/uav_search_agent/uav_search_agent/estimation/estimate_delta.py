@@ -26,8 +26,8 @@ import hashlib
 import numpy as np
 import shapely
 
-from .estimator import Estimate
-from .tiles import TiledSets
+from uav_search_agent.estimation.estimator import Estimate
+from uav_search_agent.model.tiles import TiledSets
 
 DIGEST_BYTES = 16
 

@@ -7,8 +7,8 @@ signed bytes; receivers verify the raw bytes they got, without re-serializing.
 """
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .ros_codec import MessageError
-from .signing import SIGNATURE_BYTES, SignatureError
+from uav_search_agent.ros.codec import MessageError
+from uav_search_agent.protocol.signing import SIGNATURE_BYTES, SignatureError
 
 _TAIL = 4 + SIGNATURE_BYTES
 _CDR_LE = (b"\x00\x01", b"\x00\x03")      # plain CDR or PL_CDR, little endian

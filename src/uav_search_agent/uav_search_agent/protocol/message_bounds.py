@@ -106,7 +106,7 @@ def _count(name, v, top, lo=0):
 
 def planar_margin(bounds, seeker, dynamics):
     """m of the module docstring: how far outside the region a plan may start, m."""
-    from .seeker import reach
+    from uav_search_agent.model.seeker import reach
     return reach(seeker, bounds.altitude + bounds.altitude_tolerance) + \
         bounds.max_inputs * dynamics.period * dynamics.speed
 

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .dynamics import rollout
+from uav_search_agent.model.dynamics import rollout
 
 TWO_PI = 2.0 * math.pi
 

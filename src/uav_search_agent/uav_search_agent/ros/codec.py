@@ -12,7 +12,7 @@ import shapely
 
 from uav_search_msgs.msg import PolygonSet
 
-from .polygons import (EMPTY, PolygonSetError, check_members, encode_members, member_payloads, summary, summary_of,
+from uav_search_agent.model.polygons import (EMPTY, PolygonSetError, check_members, encode_members, member_payloads, summary, summary_of,
                        to_wkb, vertex_counts)
 
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import shapely
 
-from .polygons import EMPTY, POLYGONAL_TYPES, members, outer_simplify, polygonal, vertex_count
+from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, members, outer_simplify, polygonal, vertex_count
 
 
 class Tiling:
