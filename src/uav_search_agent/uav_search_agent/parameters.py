@@ -1,14 +1,17 @@
 """The agent node's parameters, ROS-free: the node's own (``AgentNodeParams``)
 and the model's (``AgentParams``), each described once with its range.
 
-Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
-means and which values it takes. ros.params turns both into ROS parameter
-declarations with descriptors; docs/parameters.md lists the same names.
+Defaults live in the dataclasses only; the DOCS tables say what each dotted
+name means and which values it takes, and every dataclass's ``validate()``
+checks its values against the same Doc (params_io.check_ranges), so that a
+value the descriptor offers is one the node accepts. ros.params turns both
+into ROS parameter declarations with descriptors; docs/parameters.md lists
+the same names.
 """
 from dataclasses import dataclass
 import math
 
-from uav_search_agent.params_io import Doc, flatten
+from uav_search_agent.params_io import Doc, check_ranges, flatten
 
 PI = math.pi
 
@@ -23,12 +26,18 @@ class AgentNodeParams:
     stats_file: str = ""
 
     def validate(self):
-        if not self.fleet or len(set(self.fleet)) != len(self.fleet) or min(self.fleet) < 1:
-            raise ValueError(f"fleet must list distinct UAV ids >= 1, got {list(self.fleet)}")
+        in_range(self)
+        if not self.fleet or len(set(self.fleet)) != len(self.fleet):
+            raise ValueError(f"fleet must list distinct UAV ids, got {list(self.fleet)}")
         if self.uav_id not in self.fleet:
             raise ValueError(f"uav_id {self.uav_id} is not in fleet {list(self.fleet)}")
         require_keystore(self.keystore)
         return self
+
+
+def in_range(params, prefix=""):
+    """``params`` if every field lies in its Doc's range (AGENT_DOCS), else ValueError naming it."""
+    return check_ranges(params, AGENT_DOCS, prefix)
 
 
 def require_keystore(path):
@@ -40,19 +49,23 @@ def require_keystore(path):
 # The UAV model: the world and every agent load these from the same file (the
 # shared /** block of config/mission.yaml) and the agent checks the world's.
 MODEL_DOCS = {
-    "seeker.depression": Doc("seeker axis below the longitudinal axis (3pi/8 in the paper)", "rad", 0.0, PI),
+    "seeker.depression": Doc("seeker axis below the longitudinal axis (3pi/8 in the paper); more than half of "
+                             "any aperture_elevation, so that every edge of the pyramid looks down", "rad",
+                             0.76, PI - 0.76),
     "seeker.aperture_azimuth": Doc("full aperture of the seeker pyramid in azimuth (eq. 2)", "rad", 0.01, PI - 0.01),
-    "seeker.aperture_elevation": Doc("full aperture of the seeker pyramid in elevation (eq. 2)", "rad", 0.01, PI - 0.01),
+    "seeker.aperture_elevation": Doc("full aperture of the seeker pyramid in elevation (eq. 2)", "rad", 0.01, 1.5),
     "dynamics.period": Doc("T = T^c: control, measurement and communication period", "s", 0.01, 10.0),
+    "dynamics.altitude": Doc("z, the flight altitude of every UAV (eq. 28 flies level); the scenario's altitude "
+                             "and bounds.altitude are this", "m", 20.0, 10000.0),
     "dynamics.speed": Doc("V^u, the constant airspeed of eq. (28)", "m/s", 0.1, 100.0),
     "dynamics.substeps": Doc("integration sub-steps per period", "", 1, 1000),
     "dynamics.yaw_rate_bound": Doc("bound on abs(r) (0.3 rad/s: minimum turn radius 55 m at 16.6 m/s)", "rad/s",
                                    0.001, 10.0),
     "dynamics.input_bound": Doc("bound on abs(u), the yaw-rate derivative's rate", "rad/s^2", 0.001, 10.0),
-    "estimator.region": Doc("X_T on the ground: [min_x, min_y, max_x, max_y]; must equal the world's scenario.region",
-                            "m"),
+    "estimator.region": Doc("X_T on the ground: [min_x, min_y, max_x, max_y]; the world's scenario searches "
+                            "this region", "m", -1e6, 1e6),
     "estimator.noise_bound": Doc("[w_i] half-widths [w1, w2] of the measurement noise (eq. 5); every Detection.box "
-                                 "must be the measurement +- this", "m"),
+                                 "must be the measurement +- this", "m", 0.0, 1000.0),
     "estimator.tile_size": Doc("storage tiling of the unexplored sets (exact, a speed setting)", "m", 1.0, 10000.0),
     "estimator.max_vertices": Doc("vertices per piece before the outer simplification", "", 16, 100000),
     "estimator.simplify_tolerance": Doc("outer simplification tolerance (a piece grows by at most 5x this: the 2x buffer's mitre corners reach 4x)", "m",
@@ -67,17 +80,18 @@ BOUNDS_DOCS = {
     "bounds.max_set_vertices": Doc("most vertices of one polygon set", "", 1, 10**7),
     "bounds.max_inputs": Doc("most inputs in one plan (the cover planner shares 64)", "", 1, 1000),
     "bounds.max_step": Doc("step numbers are 0..this", "", 1, 2**62),
-    "bounds.altitude": Doc("the flight altitude of every state (the scenario's)", "m", 0.0, 1e5),
-    "bounds.altitude_tolerance": Doc("largest abs(z - altitude) of a state", "m", 0.0, 1e5),
+    "bounds.altitude": Doc("the flight altitude of every state", "m", derived="dynamics.altitude"),
+    "bounds.altitude_tolerance": Doc("largest abs(z - altitude) of a state (below the lowest altitude, 20 m)", "m", 0.0, 19.0),
     "bounds.max_flight_path_angle": Doc("largest abs(flight path angle) of a state", "rad", 0.0, 1.57),
-    "bounds.max_abs_heading": Doc("largest abs(heading) of a state", "rad", 0.0, 1e3),
+    "bounds.max_abs_heading": Doc("largest abs(heading) of a state (at least pi: headings are wrapped to "
+                                  "[-pi, pi])", "rad", PI, 1e3),
     "bounds.max_abs_position": Doc("largest abs(x), abs(y) of a state", "m", 0.0, 1e9),
     "bounds.tolerance": Doc("slack on the input and yaw-rate bounds", "", 0.0, 1.0),
 }
 
 AGENT_DOCS = {
     "uav_id": Doc("this UAV's id; its topics are under /uav<id>", "", 1, 10000),
-    "fleet": Doc("every UAV id of the mission (the lawnmower splits the region among them)", ""),
+    "fleet": Doc("every UAV id of the mission (the lawnmower splits the region among them)", "", 1, 10000),
     "wait_timeout": Doc("longest wait in a step for the neighbours' estimates and plans; keep it below the "
                         "world's control_timeout, so that a silent neighbour does not cost this UAV its control",
                         "s", 0.01, 3600.0),
@@ -92,10 +106,10 @@ AGENT_DOCS = {
                    "(the certifying planner)", ""),
     **MODEL_DOCS,
     "mpc.horizon": Doc("h, the prediction horizon in steps", "", 1, 6),
-    "mpc.input_levels": Doc("U_k as fractions of the input bound, the same at every step", ""),
-    "mpc.alpha1": Doc("alpha_1 of the score (27): weight of the distance to x*_l", "", -1e6, 1e6),
-    "mpc.alpha2": Doc("alpha_2 of the score (27): weight of the new area", "", -1e6, 1e6),
-    "mpc.lam": Doc("lambda of the score (27)", "m", -1e6, 1e6),
+    "mpc.input_levels": Doc("U_k as fractions of the input bound, the same at every step", "", -1.0, 1.0),
+    "mpc.alpha1": Doc("alpha_1 of the score (27): weight of the distance to x*_l", "", 0.0, 1000.0),
+    "mpc.alpha2": Doc("alpha_2 of the score (27): weight of the new area", "", 0.0, 1000.0),
+    "mpc.lam": Doc("lambda of the score (27)", "m", 0.0, 10000.0),
     "mpc.cell": Doc("raster cell of the score (the score only steers; the estimator is exact)", "m", 0.1, 50.0),
     "mpc.heading_bins": Doc("footprint templates per full turn", "", 8, 36000),
     "lawnmower.margin": Doc("taken off the swath and added to the lane ends", "m", 0.0, 1000.0),
@@ -103,7 +117,7 @@ AGENT_DOCS = {
     "lawnmower.lead_in": Doc("straight flight before a lane starts", "m", 0.0, 10000.0),
     "lawnmower.lookahead": Doc("pure-pursuit look-ahead distance", "m", 0.1, 10000.0),
     "lawnmower.rate_gain": Doc("input per rad/s of yaw-rate error", "1/s", 0.001, 100.0),
-    "cover.cell": Doc("raster of the Xbar_l used to score passes", "m", 0.1, 100.0),
+    "cover.cell": Doc("raster of the Xbar_l used to score passes", "m", 1.0, 25.0),
     "cover.turn_radius": Doc("Dubins radius of the approach (>= V / yaw_rate_bound)", "m", 1.0, 10000.0),
     "cover.lead_in": Doc("straight flight before a pass", "m", 0.0, 10000.0),
     "cover.lookahead": Doc("pure-pursuit look-ahead distance", "m", 0.1, 10000.0),
@@ -113,12 +127,12 @@ AGENT_DOCS = {
     "cover.claim_plans": Doc("discount what lower-id neighbours' plans will see (docs/model.md)", ""),
     "cover.end_margin": Doc("added at both ends of a pass (raster rounding)", "m", 0.0, 1000.0),
     "cover.lookahead_candidates": Doc("passes ranked with their best successor", "", 1, 1000),
-    "cover.plan_steps": Doc("inputs in the shared plan (at most bounds.max_inputs)", "", 1, 64),
+    "cover.plan_steps": Doc("inputs in the shared plan (at most bounds.max_inputs)", "", 2, 64),
     "cover.margin": Doc("the lanes' tracking margin (as lawnmower.margin)", "m", 0.0, 1000.0),
     "sharing.full_every": Doc("a full estimate at least every so many steps (else only the pieces changed since "
                               "the neighbours last heard: docs/model.md, delta estimates); 1: always full", "steps",
                               1, 100000),
-    "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0, 10.0),
+    "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0001, 1.0),
 }
 
 

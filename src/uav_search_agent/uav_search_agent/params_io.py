@@ -1,8 +1,10 @@
 """Flat parameter names <-> the nested parameter dataclasses (ROS-free).
 
 ROS parameters and YAML files use dotted names, e.g. ``mpc.alpha1`` or
-``dynamics.period``. Every default lives in the dataclasses; this module only
-maps names and types, and raises ValueError with the offending name.
+``dynamics.period``. Every default lives in the dataclasses, every meaning and
+range in a Doc; this module maps names and types, checks values against their
+Doc's range (``check_ranges``, which every ``validate()`` calls) and raises
+ValueError with the offending name.
 """
 from dataclasses import dataclass, fields, is_dataclass, replace
 import math
@@ -12,14 +14,53 @@ import yaml
 
 @dataclass(frozen=True)
 class Doc:
-    """What a parameter means, its unit and, for a number, its range [lo, hi]."""
+    """What a parameter means, its unit and its range [lo, hi], both ends
+    included: of the number, or of every number of a list. Integer ends
+    (``1``, not ``1.0``) mean an integer parameter. ``derived``: the parameter
+    this value is made from; it is then not a parameter of its own."""
     text: str
     unit: str = ""
     lo: float = None
     hi: float = None
+    derived: str = ""
 
     def describe(self):
         return f"{self.text} ({self.unit})" if self.unit else self.text
+
+    def range_text(self):
+        return "" if self.lo is None else f"[{self.lo:g}, {self.hi:g}]"
+
+
+def check_ranges(obj, docs, prefix=""):
+    """``obj`` (a parameter dataclass) if each of its fields documented in ``docs``
+    as ``prefix`` + name holds its type and lies in the Doc's range; else
+    ValueError naming the parameter. Booleans must be true or false."""
+    for f in fields(obj):
+        name, v = prefix + f.name, getattr(obj, f.name)
+        doc = docs.get(name)
+        if f.type is bool and not isinstance(v, bool):
+            raise ValueError(f"{name} must be true or false, got {v!r}")
+        if doc is None or doc.lo is None:
+            continue
+        integer = isinstance(doc.lo, int) and isinstance(doc.hi, int)
+        if not all(_in_range(x, doc.lo, doc.hi, integer) for x in _numbers(v)):
+            kind = "integer" if integer else "number"
+            what = f"{kind}s each" if isinstance(v, (list, tuple)) else "an integer" if integer else "a number"
+            unit = f" {doc.unit}" if doc.unit else ""
+            raise ValueError(f"{name} must be {what} in {doc.range_text()}{unit}, got {v!r}")
+    return obj
+
+
+def _numbers(v):
+    if isinstance(v, (list, tuple)):
+        return [x for item in v for x in _numbers(item)]
+    return [v]
+
+
+def _in_range(x, lo, hi, integer):
+    if isinstance(x, bool) or not isinstance(x, int if integer else (int, float)):
+        return False
+    return lo <= x <= hi
 
 
 def undocumented(names, docs):
@@ -44,11 +85,31 @@ def flatten(obj, prefix=""):
     return out
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader refusing a key twice in one mapping (PyYAML would keep the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                mark = key_node.start_mark
+                raise ValueError(f"{mark.name}:{mark.line + 1}: duplicate key {key!r}")
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def load_yaml(path):
+    """The YAML document of the file ``path``; ValueError naming the file, line
+    and key if a mapping holds a key twice."""
+    with open(path) as f:
+        return yaml.load(f, Loader=_UniqueKeyLoader)
+
+
 def read_params_file(path, block="/**"):
     """{dotted name: value} of one block of a ROS 2 parameter file (``<block>:
     ros__parameters: {...}``, nested groups joined with dots), as ``--params-file`` reads it."""
-    with open(path) as f:
-        doc = yaml.safe_load(f) or {}
+    doc = load_yaml(path) or {}
     out = {}
 
     def walk(d, prefix):

@@ -4,14 +4,16 @@
 #
 # Everything is in the one wildcard block `/**`, grouped by node below. A node takes the names it
 # declares and ignores the others (world, agent, recorder and watch share `fleet`,
-# `extra_subscribers` and `publish_truth`, with the same meaning). Why not a block per node
+# `extra_subscribers` and `publish_truth`, with the same meaning; each is written once, and the
+# loader refuses a name written twice). The scenario's region and altitude and bounds.altitude are
+# not parameters: they are estimator.region and dynamics.altitude. Why not a block per node
 # (`world:`, `/**/agent:`) as Nav2 does: a node-named block overrides the `-p name:=value`
 # arguments of `ros2 run`, which go into `/**`; one wildcard block lets `-p` win, as a user expects.
 /**:
   ros__parameters:
     # The UAV model, shared by the world and every agent: they must agree (the agents check the world's).
     seeker: {depression: 1.1780972450961724, aperture_azimuth: 0.7853981633974483, aperture_elevation: 0.7853981633974483}
-    dynamics: {period: 0.5, speed: 16.6, substeps: 5, yaw_rate_bound: 0.3, input_bound: 0.15}
+    dynamics: {period: 0.5, speed: 16.6, substeps: 5, yaw_rate_bound: 0.3, input_bound: 0.15, altitude: 100.0}
     estimator:
       region: [0.0, 0.0, 300.0, 300.0]
       noise_bound: [5.0, 5.0]
@@ -28,12 +30,13 @@
       max_set_vertices: 20000
       max_inputs: 64
       max_step: 10000000
-      altitude: 100.0
       altitude_tolerance: 10.0
       max_flight_path_angle: 0.1
       max_abs_heading: 6.283185307179586
       max_abs_position: 1000000.0
       tolerance: 1.0e-09
+    # Both (each waits for this many subscribers besides the world or the agents; 1 with a recorder).
+    extra_subscribers: 0
     # The world node.
     seed: 1
     scenario_file: ''
@@ -43,11 +46,8 @@
     start_timeout: 60.0
     output_dir: ''
     publish_truth: true
-    extra_subscribers: 0
     sets_steps: [-1]
     scenario:
-      region: [0.0, 0.0, 300.0, 300.0]
-      altitude: 100.0
       obstacle_count: 7
       obstacle_side: [40.0, 60.0]
       obstacle_height: [80.0, 90.0]
@@ -88,7 +88,6 @@
     uav_id: 1
     fleet: [1, 2, 3, 4]
     wait_timeout: 2.0
-    extra_subscribers: 0
     stats_file: ''
     # The rosbag2 recorder (`start --record`); it also takes fleet and publish_truth.
     output: mission_bag

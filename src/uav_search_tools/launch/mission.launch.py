@@ -22,7 +22,6 @@ from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from uav_search_agent.model.dynamics import DynamicsParams
 from uav_search_agent.protocol.signing import create_keystore
 from uav_search_tools.presets import DEFAULT, PRESETS, load_preset
 
@@ -34,7 +33,7 @@ def _arg(context, name):
 
 
 def _nodes(context):
-    preset = load_preset(_arg(context, "preset"))
+    preset = load_preset(_arg(context, "preset"), _arg(context, "params_file"))
     uavs = int(_arg(context, "uavs") or preset.uav_count)
     fleet = list(range(1, uavs + 1))
     bag = _arg(context, "record")
@@ -57,7 +56,7 @@ def _nodes(context):
     if bag:       # the mission ends when the recorder holds every step
         recorder = Node(package="uav_search_tools", executable="record", name="recorder", exec_name="recorder",
                         output="screen", parameters=[*params, {
-                            "output": bag, "fleet": fleet, "steps": int(round(duration / DynamicsParams().period))}])
+                            "output": bag, "fleet": fleet, "steps": preset.steps(duration)}])
         out += [recorder, RegisterEventHandler(OnProcessExit(target_action=recorder,
                                                              on_exit=[Shutdown(reason="recording complete")]))]
     else:

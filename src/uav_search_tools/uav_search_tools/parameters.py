@@ -1,13 +1,14 @@
 """Parameters of the tools' nodes (recorder, watch), ROS-free: defaults in the
-dataclasses, meanings and ranges in DOCS (ros.params makes the descriptors)."""
+dataclasses, meanings and ranges in DOCS (ros.params makes the descriptors,
+validate() checks the same ranges)."""
 from dataclasses import dataclass
 
-from uav_search_agent.params_io import Doc
+from uav_search_agent.params_io import Doc, check_ranges
 
 
 def _check_fleet(fleet):
-    if not fleet or any(not isinstance(i, int) or i < 1 for i in fleet):
-        raise ValueError(f"fleet must be a list of UAV ids >= 1, got {list(fleet)}")
+    if not fleet:
+        raise ValueError("fleet must list at least one UAV id")
 
 
 @dataclass(frozen=True)
@@ -19,6 +20,7 @@ class RecorderParams:
     publish_truth: bool = True
 
     def validate(self):
+        check_ranges(self, RECORDER_DOCS)
         _check_fleet(self.fleet)
         return self
 
@@ -32,11 +34,12 @@ class WatchParams:
     clear: bool = True
 
     def validate(self):
+        check_ranges(self, WATCH_DOCS)
         _check_fleet(self.fleet)
         return self
 
 
-FLEET = Doc("the UAV ids whose topics to use", "")
+FLEET = Doc("the UAV ids whose topics to use", "", 1, 10000)
 RECORDER_DOCS = {
     "output": Doc("the rosbag2 directory to create (it must not exist)", ""),
     "storage": Doc("mcap or sqlite3", ""),

@@ -18,7 +18,9 @@ from .parameters import RECORDER_DOCS, WATCH_DOCS, RecorderParams, WatchParams
 HEAD = """# Parameters
 
 Every default lives once, in a frozen dataclass; every description and range once, in the
-node package's `parameters.py`; this page is made from both (`./uavs parameters-doc >
+node package's `parameters.py`, and every dataclass's `validate()` checks that same range (both
+ends included; a list's range is each entry's), so that `ros2 param describe` offers exactly
+the values a node accepts; this page is made from both (`./uavs parameters-doc >
 docs/parameters.md`, and a test checks it is up to date). The one parameter file
 `src/uav_search_tools/config/mission.yaml` writes every default down, grouped by node in one
 shared `/**` block (so that `-p name:=value` on the command line still wins; the file says why),
@@ -29,6 +31,7 @@ descriptor: `ros2 param describe /uav1/agent mpc.alpha1` shows its description a
 NaN, out of range, an unknown name in a ROS-free caller) is refused at start: the node prints
 `bad parameter: <name> ...` and exits with code 2. The agents check the world's UAV model
 (`/world/mission`) against their own and refuse to fly on a mismatch, naming the parameters.
+A parameter file that writes a name twice in one mapping is refused (`<file>:<line>: duplicate key`).
 """
 
 
@@ -43,12 +46,20 @@ def _value(v):
 
 
 def table(title, defaults, docs):
+    """The parameters among ``defaults``: the derived values are not parameters (see ``derived``)."""
     rows = [f"\n## {title}", "| name | default | range | meaning |", "|---|---|---|---|"]
     for name, v in defaults.items():
         d = docs[name]
-        rng = f"[{d.lo:g}, {d.hi:g}]" if d.lo is not None else ""
-        unit = f" ({d.unit})" if d.unit else ""
-        rows.append(f"| `{name}` | {_value(v)} | {rng} | {d.text}{unit} |")
+        if not d.derived:
+            unit = f" ({d.unit})" if d.unit else ""
+            rows.append(f"| `{name}` | {_value(v)} | {d.range_text()} | {d.text}{unit} |")
+    return "\n".join(rows)
+
+
+def derived(docs):
+    """The values made from a parameter, so that they cannot disagree with it."""
+    rows = ["\n## Derived values (not parameters)", "| value | is | meaning |", "|---|---|---|"]
+    rows += [f"| `{name}` | `{d.derived}` | {d.text} |" for name, d in docs.items() if d.derived]
     return "\n".join(rows)
 
 
@@ -66,7 +77,8 @@ def markdown():
              table("Agent node (`uav_search_agent agent`, one per UAV)",
                    {k: v for k, v in agent.items() if k not in model}, AGENT_DOCS),
              table("Recorder node (`uav_search_tools record`)", flatten(RecorderParams()), RECORDER_DOCS),
-             table("Live monitor (`uav_search_tools watch`)", flatten(WatchParams()), WATCH_DOCS)]
+             table("Live monitor (`uav_search_tools watch`)", flatten(WatchParams()), WATCH_DOCS),
+             derived(WORLD_DOCS)]
     return "\n".join(parts) + "\n"
 
 

@@ -1,8 +1,8 @@
 """Scenario presets: the paper's scenario and bigger fleets on bigger regions.
 
 A preset is a ROS 2 parameter file, config/presets/<name>.yaml, holding only
-the overrides of config/mission.yaml (scenario.*, estimator.region, fleet and
-the bounds a bigger mission breaks); a ROS user loads it after mission.yaml
+the overrides of config/mission.yaml (scenario.*, estimator.region, which is the
+scenario's region, fleet and the bounds a bigger mission breaks); a ROS user loads it after mission.yaml
 (``--params-file mission.yaml --params-file presets/<name>.yaml``). The
 launcher passes both files to every node; ``load_preset`` reads the same two
 files into the dataclasses for the in-process runner, so that both run the
@@ -14,6 +14,7 @@ import os
 from uav_search_agent.agent import AgentParams
 from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.params_io import build, flatten, read_params_file
+from uav_search_world.parameters import on_uav_model
 from uav_search_world.scenario import ScenarioParams
 from uav_search_world.world import WorldParams
 
@@ -54,6 +55,10 @@ class Preset:
     def uav_count(self):
         return self.scenario.uav_count
 
+    def steps(self, duration):
+        """The steps of a mission of ``duration`` s at this preset's period T (dynamics.period)."""
+        return int(round(duration / self.agent.dynamics.period))
+
 
 def _group(values, prefix):
     return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
@@ -62,8 +67,8 @@ def _group(values, prefix):
 def load_preset(name=DEFAULT, base_file=None):
     """Preset ``name`` on top of ``base_file`` (default: the installed mission.yaml),
     checked: every name is one the nodes declare (mission.yaml writes them all),
-    the UAVs search the scenario's region, the fleet is 1..uav_count and the
-    bounds hold the scenario's targets."""
+    the fleet is 1..uav_count and the bounds hold the scenario's targets. The
+    scenario searches the UAV model's region at its altitude (on_uav_model)."""
     path = preset_file(name)
     base, overrides = read_params_file(base_file or mission_file()), read_params_file(path)
     unknown = sorted(set(overrides) - set(base))
@@ -71,18 +76,17 @@ def load_preset(name=DEFAULT, base_file=None):
         raise ValueError(f"preset {name}: unknown parameter(s) {', '.join(unknown)}")
     values = {**base, **overrides}
     agent_names = flatten(AgentParams())
+    agent = build(AgentParams(), {k: v for k, v in values.items() if k in agent_names})
     preset = Preset(name, path, overrides,
-                    scenario=build(ScenarioParams(), _group(values, "scenario.")),
-                    agent=build(AgentParams(), {k: v for k, v in values.items() if k in agent_names}),
+                    scenario=on_uav_model(build(ScenarioParams(), _group(values, "scenario.")), agent),
+                    agent=agent,
                     world=build(WorldParams(), _group(values, "world.")),
-                    bounds=build(MessageBounds(), _group(values, "bounds.")),
+                    bounds=build(MessageBounds(altitude=agent.dynamics.altitude), _group(values, "bounds.")),
                     fleet=tuple(values["fleet"]))
     return _checked(preset)
 
 
 def _checked(p):
-    if tuple(p.agent.estimator.region) != tuple(p.scenario.region):
-        raise ValueError(f"preset {p.name}: estimator.region differs from scenario.region")
     if p.fleet != tuple(range(1, p.uav_count + 1)):
         raise ValueError(f"preset {p.name}: fleet must be 1..{p.uav_count}, got {list(p.fleet)}")
     if p.bounds.max_targets < p.scenario.target_count or p.bounds.max_target_id < p.scenario.target_count:

@@ -25,7 +25,6 @@ import signal
 import sys
 import time
 
-from uav_search_agent.model.dynamics import DynamicsParams
 from uav_search_agent.params_io import read_params_file, write_params_file
 from uav_search_agent.protocol.signing import create_keystore
 from uav_search_world.scenario import Scenario
@@ -72,7 +71,7 @@ def parse_args(argv, ap=None):
     ap = ap or build_parser()
     args = ap.parse_args(argv)
     if args.uavs is None:
-        args.uavs = load_preset(args.preset).uav_count
+        args.uavs = load_preset(args.preset, args.params_file).uav_count
     if args.uavs < 1 or args.uavs > 64:
         ap.error("--uavs must be in [1, 64]")
     if not args.duration > 0:
@@ -139,10 +138,11 @@ def _node_argv(args, params_files, out, fleet, extra):
              "-p", f"link.duplication:={float(args.link_duplication)}", "-p", f"link.seed:={args.seed}", *extra,
              *(["-p", f"control_timeout:={float(args.control_timeout)}"] if args.control_timeout else [])]
     model = []
-    if args.scenario_file:      # world and agents search the scenario's region X_T
-        region = [float(v) for v in Scenario.load(args.scenario_file).params.region]
+    if args.scenario_file:      # world and agents search the scenario's region X_T at its altitude
+        scenario = Scenario.load(args.scenario_file).params
         world += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
-        model = ["-p", f"estimator.region:={region}"]
+        model = ["-p", f"estimator.region:={[float(v) for v in scenario.region]}",
+                 "-p", f"dynamics.altitude:={float(scenario.altitude)}"]
     procs = {"world": world + model}
     for i in fleet:
         procs[f"uav{i}"] = [executable("uav_search_agent", "agent"), "--ros-args", *_params_files(params_files),
@@ -153,9 +153,8 @@ def _node_argv(args, params_files, out, fleet, extra):
     return procs
 
 
-def _start_recorder(group, args, out, fleet, params_files):
+def _start_recorder(group, args, out, fleet, params_files, steps):
     bag = os.path.abspath(args.record or os.path.join(out, "recording"))
-    steps = int(round(args.duration / DynamicsParams().period))
     group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args", *_params_files(params_files),
                              "-p", f"output:={bag}", "-p", f"storage:={args.storage}", "-p", f"fleet:={fleet}",
                              "-p", f"steps:={steps}"], os.path.join(out, "recorder.log"))
@@ -205,14 +204,14 @@ def main(argv=None):
     return run_mission(parse_args(sys.argv[1:] if argv is None else argv))
 
 
-def mission_parameters(args, out):
+def mission_parameters(args, out, preset):
     """<out>/parameters.yaml: the parameter file (mission.yaml or --params-file) with
-    the preset's overrides applied, the one file every node of the mission loads.
-    One file, because rcl lets a second --params-file win over the -p arguments
-    (this launcher's --uavs, --seed, ...), where a single file yields to them."""
+    the overrides of ``preset`` (loaded on that file) applied, the one file every
+    node of the mission loads. One file, because rcl lets a second --params-file
+    win over the -p arguments (this launcher's --uavs, --seed, ...), where a
+    single file yields to them."""
     path = os.path.join(out, "parameters.yaml")
-    write_params_file(path, {**read_params_file(args.params_file or mission_file()),
-                             **load_preset(args.preset, args.params_file).overrides})
+    write_params_file(path, {**read_params_file(args.params_file or mission_file()), **preset.overrides})
     return path
 
 
@@ -225,7 +224,8 @@ def run_mission(args, placement_for=None):
     for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
         if os.path.exists(os.path.join(out, stale)):
             os.remove(os.path.join(out, stale))
-    params_files = [mission_parameters(args, out)]
+    preset = load_preset(args.preset, args.params_file)
+    params_files = [mission_parameters(args, out, preset)]
     lock = DomainLock(args.domain_id)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -241,8 +241,9 @@ def run_mission(args, placement_for=None):
     print(f"start: preset {args.preset}, {args.uavs} UAVs, seed {args.seed}, {args.duration:g} s, {args.mode}, "
           f"{args.planner}, "
           f"ROS_DOMAIN_ID={lock.domain}, results in {out}", flush=True)
-    steps = int(round(args.duration / DynamicsParams().period))
-    progress, follower = MissionProgress(steps, DynamicsParams().period), JsonlFollower(os.path.join(out, "metrics.jsonl"))
+    steps = preset.steps(args.duration)        # at the loaded file's period T
+    progress = MissionProgress(steps, preset.agent.dynamics.period)
+    follower = JsonlFollower(os.path.join(out, "metrics.jsonl"))
 
     def show():
         _show_new_records(follower, progress)
@@ -254,7 +255,7 @@ def run_mission(args, placement_for=None):
     try:
         extra = []
         if args.record is not None:
-            _start_recorder(group, args, out, fleet, params_files)
+            _start_recorder(group, args, out, fleet, params_files, steps)
             extra = ["-p", "extra_subscribers:=1"]
         for name, argv in _node_argv(args, params_files, out, fleet, extra).items():
             group.start(name, argv, os.path.join(out, f"{name}.log"))

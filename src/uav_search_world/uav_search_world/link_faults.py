@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-MAX_DELAY_STEPS = 1000
+from .parameters import in_range
 
 
 @dataclass(frozen=True)
@@ -35,19 +35,7 @@ class LinkFaultParams:
     seed: int = 0               # the faults' seed (the scenario's seed is a fine choice)
 
     def validate(self):
-        for name in ("loss", "duplication"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 <= v < 1.0):
-                raise ValueError(f"link_faults.{name} must be a probability in [0, 1), got {v!r}")
-        if isinstance(self.max_delay, bool) or not isinstance(self.max_delay, int) \
-                or not 0 <= self.max_delay <= MAX_DELAY_STEPS:
-            raise ValueError(f"link_faults.max_delay must be an integer in [0, {MAX_DELAY_STEPS}] steps, "
-                             f"got {self.max_delay!r}")
-        if not isinstance(self.reorder, bool):
-            raise ValueError(f"link_faults.reorder must be true or false, got {self.reorder!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"link_faults.seed must be an integer >= 0, got {self.seed!r}")
-        return self
+        return in_range(self, "link.")
 
     @property
     def faultless(self):

@@ -2,13 +2,14 @@
 the scenario's, the world's and the UAV model's, each described once.
 
 Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
-means and which values it takes (ros.params makes the descriptors).
+means and which values it takes (ros.params makes the descriptors, every
+``validate()`` checks the same ranges). The scenario's region and altitude
+are the UAV model's (estimator.region, dynamics.altitude), not parameters.
 """
-from dataclasses import dataclass
-import math
+from dataclasses import dataclass, replace
 
 from uav_search_agent.parameters import BOUNDS_DOCS, MODEL_DOCS, require_keystore
-from uav_search_agent.params_io import Doc
+from uav_search_agent.params_io import Doc, check_ranges
 
 from .step_loop import MODES
 
@@ -28,11 +29,9 @@ class WorldNodeParams:
     keystore: str = ""
 
     def validate(self):
+        in_range(self)
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
-        for name in ("duration", "control_timeout", "start_timeout"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"{name} must be a number > 0, got {getattr(self, name)}")
         require_keystore(self.keystore)
         return self
 
@@ -49,7 +48,8 @@ DOCS = {
     "publish_truth": Doc("publish /world/ground_truth every step (monitors only)", ""),
     "extra_subscribers": Doc("subscribers besides the agents every topic waits for before step 0 (1 with a "
                              "recorder)", "", 0, 100),
-    "sets_steps": Doc("steps whose shared sets go to sets.jsonl (figures, verify); -1 is the last step", ""),
+    "sets_steps": Doc("steps whose shared sets go to sets.jsonl (figures, verify); -1 is the last step", "",
+                      -1, 2**62),
     "keystore": Doc("the mission's keystore folder (`./uavs keys create`): the world's private key (id 0), the "
                     "fleet's public keys and the mission id; the node refuses to start without it", ""),
     "link.loss": Doc("relay fault model: probability that a copy to one receiver is lost", "", 0.0, 0.999999),
@@ -58,17 +58,17 @@ DOCS = {
     "link.reorder": Doc("relay fault model: delayed copies may overtake each other (false: FIFO per link)", ""),
     "link.seed": Doc("relay fault model: seed of the per-link draws", "", 0, 2**31 - 1),
     **BOUNDS_DOCS,
-    "scenario.region": Doc("X_T: [min_x, min_y, max_x, max_y]; must equal estimator.region", "m"),
-    "scenario.altitude": Doc("UAV flight altitude", "m", 1.0, 10000.0),
+    "scenario.region": Doc("X_T: [min_x, min_y, max_x, max_y]", "m", derived="estimator.region"),
+    "scenario.altitude": Doc("UAV flight altitude", "m", derived="dynamics.altitude"),
     "scenario.obstacle_count": Doc("number of box obstacles", "", 0, 1000),
-    "scenario.obstacle_side": Doc("[lo, hi] of the boxes' footprint sides, uniform", "m"),
-    "scenario.obstacle_height": Doc("[lo, hi] of the boxes' heights, uniform", "m"),
+    "scenario.obstacle_side": Doc("[lo, hi] of the boxes' footprint sides, uniform", "m", 0.1, 10000.0),
+    "scenario.obstacle_height": Doc("[lo, hi] of the boxes' heights, uniform", "m", 0.1, 10000.0),
     "scenario.obstacle_spacing": Doc("least distance between two boxes", "m", 0.0, 10000.0),
     "scenario.target_count": Doc("number of targets", "", 0, 1000),
     "scenario.target_max_obstacle_distance": Doc("largest distance of a target from its nearest box", "m",
                                                  0.0, 1e6),
     "scenario.uav_count": Doc("number of UAVs, ids 1..N", "", 1, 1000),
-    "scenario.uav_start_region": Doc("[min_x, min_y, max_x, max_y] of the UAVs' start positions", "m"),
+    "scenario.uav_start_region": Doc("[min_x, min_y, max_x, max_y] of the UAVs' start positions", "m", -1e6, 1e6),
     "scenario.max_draws": Doc("draws the generator may make before it gives up", "", 1, 10**9),
     "world.comm_range": Doc("d^c of eq. (6): UAVs farther apart do not communicate", "m", 0.0, 1e6),
     "world.comm_blocked_by_obstacles": Doc("a box between two UAVs cuts their link", ""),
@@ -76,20 +76,32 @@ DOCS = {
 }
 
 
+def in_range(params, prefix=""):
+    """``params`` if every field lies in its Doc's range (DOCS), else ValueError naming it."""
+    return check_ranges(params, DOCS, prefix)
+
+
+def on_uav_model(params, model):
+    """``params`` (ScenarioParams) on the UAV model's region X_T and altitude."""
+    return replace(params, region=tuple(model.estimator.region), altitude=model.dynamics.altitude).validate()
+
+
 def mission_world(p, scenario_params, world_params, model, bounds):
-    """The scenario (from p.scenario_file or generated from p.seed) and its World,
-    refusing what would break the guarantee or reject honest messages: a
-    scenario region other than the UAV model's X_T, bounds below the scenario's
-    altitude or targets."""
+    """The scenario (from p.scenario_file, or generated from p.seed on the UAV
+    model's region and altitude) and its World, refusing what would break the
+    guarantee or reject honest messages: a scenario file of another region or
+    altitude than the UAV model's, bounds below the scenario's targets."""
     from .scenario import Scenario, generate
     from .world import World
-    scenario = Scenario.load(p.scenario_file) if p.scenario_file else generate(p.seed, scenario_params, model.seeker)
-    if tuple(scenario.params.region) != tuple(model.estimator.region):
-        raise ValueError(f"estimator.region {list(model.estimator.region)} differs from the scenario's region "
-                         f"{list(scenario.params.region)}: the UAVs would search another region")
-    if abs(bounds.altitude - scenario.params.altitude) > 1e-9:
-        raise ValueError(f"bounds.altitude {bounds.altitude:g} is not the scenario's altitude "
-                         f"{scenario.params.altitude:g}")
+    if p.scenario_file:
+        scenario = Scenario.load(p.scenario_file)
+        want = on_uav_model(scenario.params, model)
+        for name in ("region", "altitude"):
+            if getattr(scenario.params, name) != getattr(want, name):
+                raise ValueError(f"{p.scenario_file}: the scenario's {name} {getattr(scenario.params, name)} is not "
+                                 f"the UAV model's {getattr(want, name)} (estimator.region, dynamics.altitude)")
+    else:
+        scenario = generate(p.seed, on_uav_model(scenario_params, model), model.seeker)
     if len(scenario.targets) > bounds.max_targets or any(t.target_id > bounds.max_target_id for t in scenario.targets):
         raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
     return scenario, World(scenario, world_params, model.seeker, model.dynamics, model.estimator.noise_bound)

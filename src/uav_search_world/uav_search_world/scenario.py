@@ -14,6 +14,7 @@ from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams, reach
 
 from .visibility import detectable_cones
+from .parameters import in_range
 
 
 @dataclass(frozen=True)
@@ -31,21 +32,19 @@ class ScenarioParams:
     max_draws: int = 100000
 
     def validate(self):
-        x0, y0, x1, y1 = self.region
-        if not (x0 < x1 and y0 < y1):
-            raise ValueError("scenario.region must have x0 < x1 and y0 < y1")
+        """The ranges (parameters.py), then what they cannot say. The region and the
+        altitude are the UAV model's (parameters.on_uav_model), not parameters."""
+        in_range(self, "scenario.")
+        for name in ("region", "uav_start_region"):
+            x0, y0, x1, y1 = getattr(self, name)
+            if not (x0 < x1 and y0 < y1):
+                raise ValueError(f"scenario.{name} must have x0 < x1 and y0 < y1")
         if not (self.altitude > 0 and math.isfinite(self.altitude)):
             raise ValueError("scenario.altitude must be > 0")
-        for name in ("obstacle_count", "target_count", "uav_count"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and 0 <= v <= 1000):
-                raise ValueError(f"scenario.{name} must be an integer in [0, 1000], got {v!r}")
-        if self.uav_count < 1:
-            raise ValueError("scenario.uav_count must be >= 1")
         for name in ("obstacle_side", "obstacle_height"):
             lo, hi = getattr(self, name)
-            if not (0 < lo <= hi):
-                raise ValueError(f"scenario.{name} must be (lo, hi) with 0 < lo <= hi")
+            if not lo <= hi:
+                raise ValueError(f"scenario.{name} must be (lo, hi) with lo <= hi")
         return self
 
 

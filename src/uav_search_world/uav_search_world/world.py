@@ -5,7 +5,6 @@ Owns the ground truth. Deterministic: the measurement noise comes from
 the order in which observations are asked for.
 """
 from dataclasses import dataclass
-import math
 
 import numpy as np
 import shapely
@@ -15,6 +14,7 @@ from uav_search_agent.estimation.estimator import EstimatorParams
 from uav_search_agent.model.seeker import SeekerParams, footprint_corners
 
 from .visibility import line_of_sight
+from .parameters import in_range
 
 
 @dataclass(frozen=True)
@@ -25,9 +25,7 @@ class WorldParams:
     comm_blocked_by_obstacles: bool = False
 
     def validate(self):
-        if not (math.isfinite(self.comm_range) and self.comm_range >= 0):
-            raise ValueError("world.comm_range must be a finite number >= 0")
-        return self
+        return in_range(self, "world.")
 
 
 @dataclass

@@ -55,7 +55,6 @@ class WorldNode(Node):
         self.p = build(WorldNodeParams(), declare_all(self, WorldNodeParams(), DOCS))
         self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
         self.mission_id = read_mission_id(self.p.keystore)
-        self.bounds = build(MessageBounds(), declare_all(self, MessageBounds(), DOCS, "bounds."))
         self.relay = Relay(build(LinkFaultParams(), declare_all(self, LinkFaultParams(), DOCS, "link.")))
         self._load_model()
         self.period = self.model.dynamics.period
@@ -88,6 +87,8 @@ class WorldNode(Node):
         parts = {g: build(d, declare_all(self, d, DOCS, g + ".")) for g, d in
                  (("seeker", SeekerParams()), ("dynamics", DynamicsParams()), ("estimator", EstimatorParams()))}
         self.model = AgentParams(**parts).validate()
+        self.bounds = build(MessageBounds(altitude=self.model.dynamics.altitude),
+                            declare_all(self, MessageBounds(), DOCS, "bounds."))
         self.scenario, self.world = mission_world(self.p, scen, wparams, self.model, self.bounds)
         self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
 

@@ -28,6 +28,7 @@ import shapely
 
 from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.tiles import TiledSets
+from uav_search_agent.parameters import in_range
 
 DIGEST_BYTES = 16
 
@@ -37,9 +38,7 @@ class SharingParams:
     full_every: int = 20        # steps: a full estimate at least this often (1: always full, as before deltas)
 
     def validate(self):
-        if isinstance(self.full_every, bool) or not isinstance(self.full_every, int) or self.full_every < 1:
-            raise ValueError(f"sharing.full_every must be an integer >= 1, got {self.full_every!r}")
-        return self
+        return in_range(self, "sharing.")
 
 
 @dataclass

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import math
 import struct
 
+from uav_search_agent.parameters import in_range
+
 
 @dataclass(frozen=True)
 class UavState:
@@ -39,15 +41,10 @@ class DynamicsParams:
     substeps: int = 5              # T_d = T / substeps
     yaw_rate_bound: float = 0.3    # rad/s
     input_bound: float = 0.15      # rad/s^2
+    altitude: float = 100.0        # z, m: every UAV flies level at this altitude
 
     def validate(self):
-        for name in ("period", "speed", "yaw_rate_bound", "input_bound"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"dynamics.{name} must be a finite number > 0, got {v!r}")
-        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 1000):
-            raise ValueError(f"dynamics.substeps must be an integer in [1, 1000], got {self.substeps!r}")
-        return self
+        return in_range(self, "dynamics.")
 
 
 _STATE_BITS = struct.Struct("<8d").pack     # a state and an input, bit for bit (0.0 and -0.0 differ)

@@ -17,6 +17,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from uav_search_agent.model.cones import paper_cones
+from uav_search_agent.parameters import in_range
 
 
 @dataclass(frozen=True)
@@ -26,17 +27,9 @@ class SeekerParams:
     aperture_elevation: float = math.pi / 4      # rad, full angle
 
     def validate(self):
-        for name in ("depression", "aperture_azimuth", "aperture_elevation"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"seeker.{name} must be a finite number, got {v!r}")
-        if not 0 < self.aperture_azimuth < math.pi or not 0 < self.aperture_elevation < math.pi:
-            raise ValueError("seeker apertures must lie in (0, pi)")
-        half = self.aperture_elevation / 2
-        if not half < self.depression < math.pi - half:
-            raise ValueError("seeker.depression must lie in (aperture_elevation / 2, "
-                             "pi - aperture_elevation / 2) so that every edge looks down")
-        return self
+        """The ranges (parameters.py) keep depression within (aperture_elevation / 2,
+        pi - aperture_elevation / 2): every edge of the pyramid looks down."""
+        return in_range(self, "seeker.")
 
 
 def corner_directions(heading, params):

@@ -30,6 +30,7 @@ from uav_search_agent.planning.dubins import PathFollower, line_points, path_poi
 from uav_search_agent.model.dynamics import rollout
 from uav_search_agent.planning.mpc import FootprintTemplates, UnexploredRaster
 from uav_search_agent.model.seeker import reach
+from uav_search_agent.parameters import in_range
 
 HEADINGS = (0.0, math.pi / 2, math.pi, -math.pi / 2)      # E, N, W, S
 NAMES = ("E", "N", "W", "S")
@@ -52,29 +53,7 @@ class CoverParams:
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
 
     def validate(self):
-        if not (isinstance(self.cell, (int, float)) and math.isfinite(self.cell) and 1.0 <= self.cell <= 25.0):
-            raise ValueError(f"cover.cell must be in [1, 25] m, got {self.cell!r}")
-        for name in ("turn_radius", "lookahead", "rate_gain", "straight_tolerance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"cover.{name} must be a finite number > 0, got {v!r}")
-        if not (isinstance(self.lead_in, (int, float)) and math.isfinite(self.lead_in) and self.lead_in >= 0):
-            raise ValueError(f"cover.lead_in must be a finite number >= 0, got {self.lead_in!r}")
-        if not (isinstance(self.plan_steps, int) and 2 <= self.plan_steps <= 64):
-            raise ValueError(f"cover.plan_steps must be an integer in [2, 64], got {self.plan_steps!r}")
-        if not (isinstance(self.end_margin, (int, float)) and math.isfinite(self.end_margin)
-                and self.end_margin >= 0):
-            raise ValueError(f"cover.end_margin must be a finite number >= 0, got {self.end_margin!r}")
-        if not (isinstance(self.lookahead_candidates, int) and self.lookahead_candidates >= 1):
-            raise ValueError(f"cover.lookahead_candidates must be an integer >= 1, got {self.lookahead_candidates!r}")
-        if not (isinstance(self.recheck_steps, int) and self.recheck_steps >= 1):
-            raise ValueError(f"cover.recheck_steps must be an integer >= 1, got {self.recheck_steps!r}")
-        for name in ("refly_share", "claim_plans"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"cover.{name} must be true or false, got {getattr(self, name)!r}")
-        if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"cover.margin must be a finite number >= 0, got {self.margin!r}")
-        return self
+        return in_range(self, "cover.")
 
 
 class CoverRaster(UnexploredRaster):

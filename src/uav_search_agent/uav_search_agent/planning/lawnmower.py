@@ -28,6 +28,7 @@ from shapely.geometry import LineString
 
 from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
 from uav_search_agent.model.dynamics import UavState
+from uav_search_agent.parameters import in_range
 
 HEADINGS = {"E": 0.0, "N": math.pi / 2, "W": math.pi, "S": -math.pi / 2}
 
@@ -41,15 +42,7 @@ class LawnmowerParams:
     rate_gain: float = 2.0            # 1/s, input per rad/s of yaw-rate error
 
     def validate(self):
-        for name in ("margin", "lead_in"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"lawnmower.{name} must be a finite number >= 0, got {v!r}")
-        for name in ("turn_radius", "lookahead", "rate_gain"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"lawnmower.{name} must be a finite number > 0, got {v!r}")
-        return self
+        return in_range(self, "lawnmower.")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import shapely
 from uav_search_agent.model.cones import classify
 from uav_search_agent.model.dynamics import rollout, step
 from uav_search_agent.model.seeker import footprint_corners, fov_orientation, reach
+from uav_search_agent.parameters import in_range
 
 
 @dataclass(frozen=True)
@@ -34,20 +35,11 @@ class MpcParams:
             object.__setattr__(self, "input_levels", tuple(self.input_levels) * self.horizon)
 
     def validate(self):
-        if not (isinstance(self.horizon, int) and 1 <= self.horizon <= 6):
-            raise ValueError(f"mpc.horizon must be an integer in [1, 6], got {self.horizon!r}")
+        in_range(self, "mpc.")
         if len(self.input_levels) != self.horizon:
             raise ValueError(f"mpc.input_levels needs one list per horizon step ({self.horizon}), got {len(self.input_levels)}")
-        for lv in self.input_levels:
-            if not lv or not all(isinstance(v, (int, float)) and math.isfinite(v) and -1.0 <= v <= 1.0 for v in lv):
-                raise ValueError(f"mpc.input_levels entries must be non-empty lists of numbers in [-1, 1], got {lv!r}")
-        for name in ("alpha1", "alpha2", "lam"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"mpc.{name} must be finite")
-        if not (math.isfinite(self.cell) and 0.1 <= self.cell <= 50):
-            raise ValueError(f"mpc.cell must be in [0.1, 50] m, got {self.cell!r}")
-        if not (isinstance(self.heading_bins, int) and 8 <= self.heading_bins <= 36000):
-            raise ValueError(f"mpc.heading_bins must be an integer in [8, 36000], got {self.heading_bins!r}")
+        if not all(self.input_levels):
+            raise ValueError(f"mpc.input_levels entries must be non-empty lists, got {self.input_levels!r}")
         return self
 
 

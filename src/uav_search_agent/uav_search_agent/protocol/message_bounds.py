@@ -18,11 +18,13 @@ nothing is left to explore), so such a rejection is routine, not an attack.
 Observations come from the world and carry the receiver's own state: check
 them with region=None (finite, |x|, |y| <= max_abs_position, envelope).
 """
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import math
 import numbers
 
 import numpy as np
+
+from uav_search_agent.parameters import in_range
 
 STATE_FIELDS = ("x", "y", "z", "flight_path_angle", "heading", "yaw_rate", "yaw_rate_derivative")
 
@@ -47,17 +49,9 @@ class MessageBounds:
     tolerance: float = 1e-9               # absolute slack on the input and yaw-rate bounds (rad/s^2, rad/s)
 
     def validate(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.type is int:
-                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                    raise ValueError(f"bounds.{f.name} must be an integer >= 1, got {v!r}")
-            elif isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"bounds.{f.name} must be a finite number >= 0, got {v!r}")
+        in_range(self, "bounds.")
         if not self.altitude_tolerance < self.altitude:
             raise ValueError("bounds.altitude_tolerance must be below bounds.altitude (UAVs fly above ground)")
-        if not self.max_flight_path_angle < math.pi / 2:
-            raise ValueError("bounds.max_flight_path_angle must be below pi/2")
         return self
 
 

@@ -62,7 +62,8 @@ class AgentNode(Node):
         super().__init__("agent", **kwargs)
         self.node_params = p = build(AgentNodeParams(), declare_all(self, AgentNodeParams(), AGENT_DOCS))
         params = build(AgentParams(), declare_all(self, AgentParams(), AGENT_DOCS))
-        self.bounds = build(MessageBounds(), declare_all(self, MessageBounds(), AGENT_DOCS, "bounds."))
+        self.bounds = build(MessageBounds(altitude=params.dynamics.altitude),
+                            declare_all(self, MessageBounds(), AGENT_DOCS, "bounds."))
         self.uav_id = uav_id = p.uav_id
         self.signer, self.verifier = load_signer(p.keystore, uav_id), load_verifier(p.keystore)
         self.wait_timeout = p.wait_timeout

@@ -11,7 +11,12 @@ from uav_search_agent.params_io import flatten, undocumented
 
 
 def descriptor(name, default, doc):
-    d = ParameterDescriptor(name=name, description=doc.describe(), read_only=True)
+    """The ParameterDescriptor of ``doc``: the range of a number; a list's, which
+    ROS cannot hold, in its description."""
+    text = doc.describe()
+    if isinstance(default, list) and doc.lo is not None:
+        text += f"; each in {doc.range_text()}"
+    d = ParameterDescriptor(name=name, description=text, read_only=True)
     if doc.lo is None or isinstance(default, bool):
         return d
     if isinstance(default, int):
@@ -23,8 +28,9 @@ def descriptor(name, default, doc):
 
 def declare_all(node, defaults, docs, prefix=""):
     """Declare every field of the (nested) dataclass ``defaults`` as ``prefix`` +
-    its dotted name; return {dotted name without prefix: value}. A name without
-    a doc is a programming error (tests check it)."""
+    its dotted name but the derived ones (Doc.derived: the caller sets them);
+    return {dotted name without prefix: value}. A name without a doc is a
+    programming error (tests check it)."""
     flat = flatten(defaults)
     missing = undocumented([prefix + n for n in flat], docs)
     if missing:
@@ -32,5 +38,7 @@ def declare_all(node, defaults, docs, prefix=""):
     out = {}
     for name, default in flat.items():
         full = prefix + name
+        if docs[full].derived:
+            continue
         out[name] = node.declare_parameter(full, default, descriptor(full, default, docs[full])).value
     return out

@@ -5,7 +5,7 @@
 #   obstacles        78  (7 per 90,000 m^2 -> 77.8, as the paper)
 #   targets          111 (10 per 90,000 m^2 -> 111.1, as the paper)
 #   UAVs             16  (1 per 62,500 m^2: 0.36x the paper's UAV density), starting anywhere in the region
-# Scaled: the region X_T (scenario.region = estimator.region), the UAV start region (the whole region),
+# Scaled: the region X_T (estimator.region, which the scenario searches), the UAV start region (the whole region),
 # the obstacle, target and UAV counts, the fleet, and one bound: bounds.max_targets (111 targets do
 # not fit the default 64). Kept (mission.yaml): altitude 100 m, the 8 cones, comm range 200 m,
 # noise +-5 m, T = 0.5 s, speed 16.6 m/s, obstacle sizes and spacing, the 15 m target-obstacle
@@ -30,7 +30,6 @@
     bounds:
       max_targets: 128
     scenario:
-      region: [0.0, 0.0, 1000.0, 1000.0]
       obstacle_count: 78
       target_count: 111
       uav_count: 16

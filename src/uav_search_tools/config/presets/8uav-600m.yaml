@@ -5,7 +5,7 @@
 #   obstacles        28  (7 per 90,000 m^2, as the paper)
 #   targets          40  (10 per 90,000 m^2, as the paper)
 #   UAVs             8   (1 per 45,000 m^2: half the paper's UAV density), starting anywhere in the region
-# Scaled: the region X_T (scenario.region = estimator.region), the UAV start region (the whole region),
+# Scaled: the region X_T (estimator.region, which the scenario searches), the UAV start region (the whole region),
 # the obstacle, target and UAV counts, the fleet. Kept (mission.yaml): altitude 100 m, the 8 cones,
 # comm range 200 m, noise +-5 m, T = 0.5 s, speed 16.6 m/s, obstacle sizes and spacing, the 15 m
 # target-obstacle distance, the 50 m tiles, every planner parameter and every message bound
@@ -25,7 +25,6 @@
     estimator:
       region: [0.0, 0.0, 600.0, 600.0]
     scenario:
-      region: [0.0, 0.0, 600.0, 600.0]
       obstacle_count: 28
       target_count: 40
       uav_count: 8

@@ -14,7 +14,6 @@
     estimator:
       region: [0.0, 0.0, 300.0, 300.0]
     scenario:
-      region: [0.0, 0.0, 300.0, 300.0]
       obstacle_count: 7
       target_count: 10
       uav_count: 4
