@@ -111,7 +111,7 @@ def test_nothing_is_delivered_early():
                                           ("max_delay", 1.5), ("max_delay", 10**6), ("reorder", 1),
                                           ("seed", -1), ("seed", 1.0)])
 def test_bad_parameters_are_rejected_with_their_name(field, value):
-    with pytest.raises(ValueError, match=f"link_faults.{field}"):
+    with pytest.raises(ValueError, match=f"link.{field} "):
         FaultyLinks(LinkFaultParams(**{field: value}))
 
 

@@ -1,13 +1,24 @@
 """Parameters: the one parameter file writes down exactly what every node
 declares (read from the nodes, not copied here); every parameter has a
-descriptor (description, range, read-only); bad values are refused by name,
-and run-time changes are refused with a reason."""
+descriptor (description, range, read-only) whose range is exactly what
+validate() accepts; bad values are refused by name, run-time changes with a
+reason, a parameter file with a key written twice with its file and line;
+the values that must agree are derived from one parameter."""
+from dataclasses import fields, replace
+import math
 import os
 
 import pytest
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.params_io import build, read_params_file
+from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams
+from uav_search_agent.params_io import build, flatten, read_params_file
+from uav_search_agent.protocol.message_bounds import MessageBounds
+from uav_search_tools.parameters import RECORDER_DOCS, WATCH_DOCS, RecorderParams, WatchParams
+from uav_search_world.link_faults import LinkFaultParams
+from uav_search_world.parameters import DOCS as WORLD_DOCS, WorldNodeParams
+from uav_search_world.scenario import ScenarioParams
+from uav_search_world.world import WorldParams
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 MISSION_YAML = os.path.join(ROOT, "src", "uav_search_tools", "config", "mission.yaml")
@@ -70,10 +81,13 @@ def test_every_parameter_has_a_descriptor_and_is_read_only(ros_context, tmp_path
         for d, n in zip(node.describe_parameters(names), names):
             assert d.description and d.read_only, n
             value = node.get_parameter(n).value
+            doc = ALL_DOCS[n]
             if isinstance(value, float):
-                assert len(d.floating_point_range) == 1, n
+                r, = d.floating_point_range
+                assert (r.from_value, r.to_value) == (doc.lo, doc.hi), n
             elif isinstance(value, int) and not isinstance(value, bool):
-                assert len(d.integer_range) == 1, n
+                r, = d.integer_range
+                assert (r.from_value, r.to_value) == (doc.lo, doc.hi), n
             assert f"`{n}`" in docs or f"`{n.split('.')[0]}.*`" in docs, f"{n} is not in docs/parameters.md"
         # what `ros2 param set` does: refused with a reason, the value unchanged
         first = names[0]
@@ -97,9 +111,16 @@ def test_out_of_range_and_mistyped_values_are_refused_at_start(ros_context, tmp_
         make_node("agent", ros_context, tmp_path)
 
 
-def test_world_refuses_a_region_that_is_not_the_uav_models(ros_context, tmp_path, keystore):
-    with pytest.raises(ValueError, match="estimator.region"):
-        make_node("world", ros_context, tmp_path, [("estimator.region", [0.0, 0.0, 200.0, 300.0])], keystore)
+def test_the_world_searches_the_uav_models_region_at_its_altitude(ros_context, tmp_path, keystore):
+    """scenario.region, scenario.altitude and bounds.altitude are not parameters: the UAV model's."""
+    node = make_node("world", ros_context, tmp_path, [("estimator.region", [0.0, 0.0, 200.0, 300.0]),
+                                                      ("dynamics.altitude", 120.0)], keystore)
+    try:
+        assert node.scenario.params.region == (0.0, 0.0, 200.0, 300.0) and node.scenario.params.altitude == 120.0
+        assert node.bounds.altitude == 120.0 and {s.z for _, s in node.scenario.uavs} == {120.0}
+        assert not {"scenario.region", "scenario.altitude", "bounds.altitude"} & set(declared(node))
+    finally:
+        node.destroy_node()
 
 
 @pytest.mark.parametrize("name, value, message", [
@@ -139,3 +160,111 @@ def test_a_parameter_file_written_reads_back_the_same(tmp_path):
     write_params_file(tmp_path / "p.yaml", values)
     back = read_params_file(tmp_path / "p.yaml")
     assert back == {**values, "scenario.region": [0.0, 0.0, 600.0, 600.0]}
+
+
+# Every group of parameters a node declares: (its defaults, the docs that describe it, its prefix).
+GROUPS = [(AgentNodeParams(keystore="keys"), AGENT_DOCS, ""), (AgentParams(), AGENT_DOCS, ""),
+          (MessageBounds(), AGENT_DOCS, "bounds."), (WorldNodeParams(keystore="keys"), WORLD_DOCS, ""),
+          (ScenarioParams(), WORLD_DOCS, "scenario."), (WorldParams(), WORLD_DOCS, "world."),
+          (LinkFaultParams(), WORLD_DOCS, "link."), (RecorderParams(), RECORDER_DOCS, ""),
+          (WatchParams(), WATCH_DOCS, "")]
+ALL_DOCS = {**RECORDER_DOCS, **WATCH_DOCS, **WORLD_DOCS, **AGENT_DOCS}
+RANGED = [(g, name) for g, (default, docs, prefix) in enumerate(GROUPS) for name in flatten(default)
+          if docs[prefix + name].lo is not None]
+# the cross-field checks: the values a range end needs of another parameter
+PARTNERS = {"uav_id": lambda v: {"fleet": [v]}, "mpc.horizon": lambda v: {"mpc.input_levels": [-1.0, 0.0, 1.0]}}
+
+
+def test_the_groups_are_every_parameter_the_nodes_declare():
+    """mission.yaml writes down what the nodes declare (test above): GROUPS cover exactly that."""
+    names = {prefix + n for default, docs, prefix in GROUPS for n in flatten(default)
+             if not docs[prefix + n].derived}
+    assert names == set(flat_yaml(["/**"]))
+
+
+def _accepts(g, name, value):
+    default, _, prefix = GROUPS[g]
+    try:
+        build(default, {name: value, **PARTNERS.get(prefix + name, lambda v: {})(value)})
+    except ValueError as e:
+        assert (prefix + name) in str(e), e          # refused by name
+        return False
+    return True
+
+
+def _outside(x, direction):
+    return x + direction if isinstance(x, int) else math.nextafter(x, direction * math.inf)
+
+
+@pytest.mark.parametrize("g, name", RANGED, ids=[GROUPS[g][2] + n for g, n in RANGED])
+def test_the_advertised_range_is_exactly_what_validate_accepts(g, name):
+    """Both ends accepted, the next value beyond either refused (of a list: its first entry at
+    the low end, its last at the high end); the range's type is the parameter's."""
+    default, docs, prefix = GROUPS[g]
+    doc, value = docs[prefix + name], flatten(default)[name]
+    assert isinstance(doc.lo, int) == isinstance(doc.hi, int) == isinstance(value[0] if isinstance(value, list)
+                                                                            else value, int)
+    for end, direction in ((doc.lo, -1), (doc.hi, 1)):
+        def at(x):
+            if not isinstance(value, list):
+                return x
+            return [x, *value[1:]] if direction < 0 else [*value[:-1], x]
+        assert _accepts(g, name, at(end)), (name, end)
+        assert not _accepts(g, name, at(_outside(end, direction))), (name, _outside(end, direction))
+
+
+@pytest.mark.parametrize("default, docs, prefix", GROUPS)
+def test_validate_checks_the_range_without_build(default, docs, prefix):
+    """validate() itself (not only the loader) refuses a value beyond a range."""
+    for f in fields(default):
+        doc = docs.get(prefix + f.name)
+        if doc is not None and doc.lo is not None and not isinstance(getattr(default, f.name), tuple):
+            with pytest.raises(ValueError, match=(prefix + f.name).replace(".", r"\.")):
+                replace(default, **{f.name: _outside(doc.hi, 1)}).validate()
+
+
+def test_a_key_written_twice_is_refused_with_its_file_and_line(tmp_path):
+    path = tmp_path / "twice.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    extra_subscribers: 0\n    mpc: {cell: 2.5}\n"
+                    "    extra_subscribers: 1\n")
+    with pytest.raises(ValueError, match=f"^{path}:5: duplicate key 'extra_subscribers'$"):
+        read_params_file(path)
+    path.write_text("/**:\n  ros__parameters:\n    mpc:\n      cell: 2.5\n      cell: 3.0\n")
+    with pytest.raises(ValueError, match="twice.yaml:5: duplicate key 'cell'"):
+        read_params_file(path)
+
+
+def _mission_file(tmp_path, **changes):
+    """mission.yaml with {dotted name: value} changed."""
+    from uav_search_agent.params_io import write_params_file
+    path = tmp_path / "mission.yaml"
+    write_params_file(path, {**flat_yaml(["/**"]), **changes})
+    return str(path)
+
+
+def test_the_step_count_is_the_loaded_periods(tmp_path):
+    """A parameter file with T = 0.25 s gives the launcher (start, mission.launch.py) twice the steps."""
+    from uav_search_tools.presets import load_preset
+    quick = load_preset("paper", _mission_file(tmp_path, **{"dynamics.period": 0.25}))
+    assert load_preset("paper").steps(10.0) == 20 and quick.steps(10.0) == 40
+
+
+def test_the_scenario_and_bounds_are_the_uav_models(tmp_path):
+    """estimator.region and dynamics.altitude are the only sources of the scenario's region and
+    altitude and of bounds.altitude, in the in-process runner's presets as in the world."""
+    from uav_search_tools.presets import load_preset
+    from uav_search_tools.runner import preset_scenario
+    p = load_preset("8uav-600m", _mission_file(tmp_path, **{"dynamics.altitude": 120.0}))
+    assert p.scenario.region == p.agent.estimator.region == (0.0, 0.0, 600.0, 600.0)
+    assert p.scenario.altitude == p.bounds.altitude == 120.0
+    assert {s.z for _, s in preset_scenario(p, 1).uavs} == {120.0}
+
+
+def test_a_scenario_file_of_another_region_is_refused(tmp_path):
+    from uav_search_world.parameters import mission_world
+    from uav_search_world.scenario import generate
+    model = AgentParams()
+    generate(1, replace(ScenarioParams(), region=(0.0, 0.0, 200.0, 300.0))).save(str(tmp_path / "s.yaml"))
+    with pytest.raises(ValueError, match="region"):
+        mission_world(WorldNodeParams(scenario_file=str(tmp_path / "s.yaml"), keystore="k"), ScenarioParams(),
+                      WorldParams(), model, MessageBounds())

@@ -188,4 +188,4 @@ def test_the_launchers_options_win_over_the_preset(tmp_path):
     assert sorted(summary["agents"]) == ["uav1", "uav2", "uav3"] and summary["status"] == "completed"
     assert all(sorted(row["uav_states"]) == ["1", "2", "3"] for row in read_jsonl(out / "metrics.jsonl"))
     params = read_params_file(out / "parameters.yaml")
-    assert params["scenario.region"] == [0.0, 0.0, 600.0, 600.0] and params["scenario.target_count"] == 40
+    assert params["estimator.region"] == [0.0, 0.0, 600.0, 600.0] and params["scenario.target_count"] == 40
