@@ -9,8 +9,9 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from uav_search_agent.planning import lawnmower
-from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
+from uav_search_agent.planning import lanes, lawnmower
+from uav_search_agent.planning.dubins import line_points, path_points, shortest
+from uav_search_agent.planning.tracker import PathFollower, TrackingParams
 from uav_search_agent.model.dynamics import DynamicsParams, UavState, step
 from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
@@ -62,7 +63,7 @@ def test_dubins_paths_end_on_the_goal_and_the_follower_holds_a_lane():
         length, pts = path_points((0.0, 0.0, 0.0), goal, 60.0)
         assert math.dist(pts[-1], goal[:2]) < 1e-6 and length >= math.dist((0, 0), goal[:2]) - 1e-9
         assert length == pytest.approx(shortest((0.0, 0.0, 0.0), goal, 60.0)[0])
-    p = lawnmower.LawnmowerParams()
+    p = TrackingParams()
     # racetrack U-turns (lanes 120 and 180 m apart) and transits, then a lane: after the lead-in
     # the UAV is within the lanes' margin of the lane
     for goal in [(63.3, 120.0, math.pi), (63.3, 180.0, math.pi), (300.0, 200.0, math.pi / 2),
@@ -70,7 +71,7 @@ def test_dubins_paths_end_on_the_goal_and_the_follower_holds_a_lane():
         _, pts = path_points((0.0, 0.0, 0.0), goal, p.turn_radius)
         h = goal[2]
         lane = line_points(goal[:2], (goal[0] + 400 * math.cos(h), goal[1] + 400 * math.sin(h)))
-        f = PathFollower(np.vstack([pts, lane[1:]]), dyn, p.lookahead, p.rate_gain)
+        f = PathFollower(np.vstack([pts, lane[1:]]), dyn, p)
         s, worst = UavState(0.0, 0.0, heading=0.0), 0.0
         for _ in range(400):
             s = step(s, f.inputs(s, 2)[0], dyn)
@@ -84,26 +85,27 @@ def test_lane_geometry_is_derived_from_the_cones():
     ahead: the high cone ahead sees |e| <= that minus V T; the low cone starts there."""
     g = ConeGeometry()
     dyn = DynamicsParams()
-    lanes, geom = lawnmower.lanes(REGION, g, SeekerParams(), dyn, 100.0, 2.0)
+    found, geom = lanes.lanes(REGION, g, SeekerParams(), dyn, 100.0, 2.0)
     d0 = 100.0 * math.cos(math.pi / 4) / math.tan(math.pi / 3)
     vt = dyn.speed * dyn.period
     assert geom.half_swath == pytest.approx(d0 - vt - 2.0, abs=1e-6)
     assert geom.entry == pytest.approx(d0 + 2.0, abs=1e-6) and geom.exit == pytest.approx(d0 - vt - 2.0, abs=1e-6)
     assert geom.forward_cones == (2, 6)              # heading east: cone 3 (from the west) and cone 7 above it
-    assert sorted({c for _, c in lanes}) == [30.0, 90.0, 150.0, 210.0, 270.0]
-    assert len(lanes) == 20 and {d for d, _ in lanes} == {"E", "W", "N", "S"}
+    assert sorted({lane.offset for lane in found}) == [30.0, 90.0, 150.0, 210.0, 270.0]
+    assert len(found) == 20 and {lane.heading for lane in found} == {"E", "W", "N", "S"}
 
 
 @pytest.mark.parametrize("count", [1, 2, 3, 4, 5])
 def test_the_lanes_are_split_among_the_uavs(count):
-    lanes, _ = lawnmower.lanes(REGION, ConeGeometry(), SeekerParams(), DynamicsParams(), 100.0, 2.0)
-    shares = [lawnmower.share(lanes, i, count) for i in range(count)]
+    found, _ = lanes.lanes(REGION, ConeGeometry(), SeekerParams(), DynamicsParams(), 100.0, 2.0)
+    shares = [lanes.share(found, i, count) for i in range(count)]
     flat = [lane for s in shares for lane in s]
-    assert sorted(flat) == sorted(lanes) and len(flat) == len(set(flat))
+    assert sorted(flat) == sorted(found) and len(flat) == len(set(flat))
     if count == 4:
         assert all(len(s) == 5 for s in shares)
         for s in shares:             # racetrack: the share can be flown with U-turns >= 2 x 60 m wide
-            assert any(all(a[0] != b[0] and abs(a[1] - b[1]) >= 120.0 for a, b in zip(order, order[1:]))
+            assert any(all(a.heading != b.heading and abs(a.offset - b.offset) >= 120.0
+                           for a, b in zip(order, order[1:]))
                        for order in itertools.permutations(s))
 
 
@@ -119,8 +121,8 @@ def test_lawnmower_lanes_see_every_point_of_a_small_region_from_every_cone():
     for _ in range(1200):
         _, parts = g.cone_footprints(s, seeker)
         left = [a.difference(p) for a, p in zip(left, parts)]
-        u = planner.plan(s)[0]
-        if planner.follower.remaining <= planner.params.lookahead + 1:     # its lanes are flown
+        u = planner.plan(s, None)[0]
+        if planner.follower.remaining <= planner.tracking.lookahead + 1:     # its lanes are flown
             break
         s = step(s, u, dyn)
     assert len(planner.lanes) == 8
@@ -146,7 +148,7 @@ def test_cover_discounts_what_a_neighbours_plan_will_see():
     a = Agent(2, replace(AgentParams(), planner="cover", cover=replace(AgentParams().cover, claim_plans=True)),
               fleet=[1, 2])
     p = a.planner
-    p.raster.sync(a.estimator.unexplored)
+    p.plan(UavState(150.0, -100.0, heading=math.pi / 2), a.estimator.unexplored)      # syncs its raster
     alone = p._grid().copy()
     neighbour = (UavState(-60.0, 150.0, heading=0.0), (0.0,) * 8)       # 66 m east along y = 150
     claimed = alone.copy()

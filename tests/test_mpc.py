@@ -8,7 +8,8 @@ from shapely.geometry import box
 
 from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.planning.mpc import UnexploredRaster
+from uav_search_agent.planning.mpc import Leaf
+from uav_search_agent.planning.raster import UnexploredRaster
 from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
@@ -64,13 +65,13 @@ def test_neighbour_plan_removes_what_it_will_see_eq24():
     UAV 2 scores the patch's 100 m^2; with it nothing is left: areas 0, no x*_l, and
     plan() returns the zero input."""
     planner, sets = planner_with({WEST_LOW: box(170, 145, 180, 155)})
-    alone = planner.predicted_unexplored(sets)
+    alone = planner.predicted_unexplored(ME, sets)
     assert alone.sum() == 16
-    assert all(a[WEST_LOW] == 100.0 and a.sum() == 100.0 for _, _, a in planner.candidates(ME, alone))
+    assert all(leaf.areas[WEST_LOW] == leaf.areas.sum() == 100.0 for leaf in planner.candidates(ME, alone))
     neighbour = [(UavState(100.0, 170.0, 100.0, heading=0.0), (0.0, 0.0))]
-    after = planner.predicted_unexplored(sets, neighbour)
+    after = planner.predicted_unexplored(ME, sets, neighbour)
     assert after.sum() == 0
-    assert all(a.sum() == 0.0 for _, _, a in planner.candidates(ME, after))
+    assert all(leaf.areas.sum() == 0.0 for leaf in planner.candidates(ME, after))
     assert len(planner._farthest_points(after.reshape(8, -1))[0]) == 0
     assert planner.plan(ME, sets, neighbour) == (0.0, 0.0)
     assert sets.areas()[WEST_LOW] == pytest.approx(100.0)       # (24) is a prediction: Xbar itself is kept
@@ -84,7 +85,7 @@ def test_neighbour_plan_removes_only_the_cone_it_sees_through_eq24():
     patch = box(170, 145, 180, 155)
     planner, sets = planner_with({WEST_LOW: patch, 6: patch})
     neighbour = [(UavState(168.0, 150.0, 100.0, heading=0.0), (0.0, 0.0))]
-    after = planner.predicted_unexplored(sets, neighbour).reshape(8, -1)
+    after = planner.predicted_unexplored(ME, sets, neighbour).reshape(8, -1)
     assert after[WEST_LOW].sum() == 16
     assert 0 < after[6].sum() < 16
 
@@ -106,15 +107,15 @@ def test_neighbour_footprints_are_the_predicted_ones_eq24():
     for s in (straight, turning):                                    # both see it at k
         assert geometry.cone_footprints(s, seeker)[1][WEST_LOW].covers(cell)
     u = -planner.dynamics.input_bound
-    assert planner.predicted_unexplored(sets, [(straight, (u, u))]).sum() == 0
-    assert planner.predicted_unexplored(sets, [(turning, (u, u))]).sum() == 1
+    assert planner.predicted_unexplored(ME, sets, [(straight, (u, u))]).sum() == 0
+    assert planner.predicted_unexplored(ME, sets, [(turning, (u, u))]).sum() == 1
     # and it removes what is seen at k+h only: the cell [210,212.5]x[100,102.5], 111.25 m
     # straight ahead of UAV 1 (cone 3, elevation 42 deg), is beyond the far edge (100 m
     # ahead) at k and k+1 (x = 208.3) and inside it at k+2 (x = 216.6)
     planner, sets = planner_with({WEST_LOW: box(210, 100, 212.5, 102.5)})
     assert not geometry.cone_footprints(straight, seeker)[1][WEST_LOW].intersects(box(210, 100, 212.5, 102.5))
-    assert planner.predicted_unexplored(sets, [(straight, (0.0,))]).sum() == 1
-    assert planner.predicted_unexplored(sets, [(straight, (0.0, 0.0))]).sum() == 0
+    assert planner.predicted_unexplored(ME, sets, [(straight, (0.0,))]).sum() == 1
+    assert planner.predicted_unexplored(ME, sets, [(straight, (0.0, 0.0))]).sum() == 0
 
 
 def test_aim_point_and_turn_follow_the_neighbours_prediction_eq24_27():
@@ -128,12 +129,12 @@ def test_aim_point_and_turn_follow_the_neighbours_prediction_eq24_27():
     alpha2 * 0.296 (1 - cos 0.08) = 0.001 in orientation, so the hardest right turn wins."""
     p1 = shapely.union_all([box(170, 145, 180, 155), box(167.5, 150, 170, 152.5)])
     planner, sets = planner_with({WEST_LOW: shapely.union_all([p1, box(250, 20, 252.5, 22.5)])})
-    alone = planner.predicted_unexplored(sets)
+    alone = planner.predicted_unexplored(ME, sets)
     cones, points = planner._farthest_points(alone.reshape(8, -1))
     assert list(cones) == [WEST_LOW] and points.tolist() == [[168.75, 151.25, 0.0]]
-    assert all(a[WEST_LOW] == 106.25 for _, _, a in planner.candidates(ME, alone))
+    assert all(leaf.areas[WEST_LOW] == 106.25 for leaf in planner.candidates(ME, alone))
     neighbour = [(UavState(100.0, 170.0, 100.0, heading=0.0), (0.0, 0.0))]
-    after = planner.predicted_unexplored(sets, neighbour)
+    after = planner.predicted_unexplored(ME, sets, neighbour)
     cones, points = planner._farthest_points(after.reshape(8, -1))
     assert list(cones) == [WEST_LOW] and points.tolist() == [[251.25, 21.25, 0.0]]
     low = -planner.dynamics.input_bound
@@ -150,7 +151,7 @@ def test_farthest_points_along_the_cone_orientations_eq27():
     west = shapely.union_all([box(200, 40, 210, 50), box(195, 45, 197.5, 47.5)])
     north = shapely.union_all([box(100, 100, 110, 110), box(105, 110, 107.5, 112.5)])
     planner, sets = planner_with({1: north, 2: west, 6: west})
-    cones, points = planner._farthest_points(planner.predicted_unexplored(sets).reshape(8, -1))
+    cones, points = planner._farthest_points(planner.predicted_unexplored(ME, sets).reshape(8, -1))
     assert list(cones) == [1, 2, 6]
     assert points.tolist() == [[106.25, 111.25, 0.0], [196.25, 46.25, 0.0], [196.25, 46.25, 0.0]]
 
@@ -178,8 +179,8 @@ def test_score_by_hand_eq27():
     points = np.array([[106.25, 111.25, 0.0], [196.25, 46.25, 0.0]])
     area = np.zeros(8)
     area[2] = 12.5
-    leaves = [((0.0, 0.0), UavState(100.0, 100.0, 100.0, heading=0.0), area),
-              ((0.15, 0.15), UavState(100.0, 100.0, 100.0, heading=math.pi), area)]
+    leaves = [Leaf((0.0, 0.0), UavState(100.0, 100.0, 100.0, heading=0.0), area),
+              Leaf((0.15, 0.15), UavState(100.0, 100.0, 100.0, heading=math.pi), area)]
     j = planner.scores(leaves, cones, points)
     assert j == pytest.approx(np.array([[0.5147513, 13.2218808], [0.4912232, 12.4977682]]), abs=1e-5)
     assert planner._best_leaf(leaves, cones, points) == 0
@@ -200,4 +201,4 @@ def test_a_prepared_candidate_tree_gives_the_same_plans():
     for _ in range(plain.steps):
         assert plain.step() == prepared.step()
     trees = [a.planner._tree for a in prepared.agents.values()]
-    assert all(len(t) > 1 and all(node[1] is not None for key, node in t.items() if key != "root") for t in trees)
+    assert all(len(t) > 1 and all(node.cells is not None for node in t.values()) for t in trees)

@@ -6,15 +6,14 @@ observe -> share estimate (a delta, estimate_delta.py) -> fuse neighbours' estim
 from dataclasses import dataclass, field
 
 from uav_search_agent.model.cones import paper_cones
-from uav_search_agent.planning.cover import CoverParams, CoverPlanner
+from uav_search_agent.planning import PLANNERS, make_planner
+from uav_search_agent.planning.cover import CoverParams
 from uav_search_agent.model.dynamics import DynamicsParams
 from uav_search_agent.estimation.estimate_delta import DeltaReceiver, DeltaSender, PieceDigests, SharingParams
 from uav_search_agent.estimation.estimator import EstimatorParams, SetMembershipEstimator
-from uav_search_agent.planning.lawnmower import LawnmowerParams, LawnmowerPlanner
-from uav_search_agent.planning.mpc import MpcParams, SmMpcPlanner
+from uav_search_agent.planning.mpc import MpcParams
+from uav_search_agent.planning.tracker import TrackingParams
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
-
-PLANNERS = ("mpc", "lawnmower", "cover")
 
 
 @dataclass(frozen=True)
@@ -23,7 +22,7 @@ class AgentParams:
     dynamics: DynamicsParams = field(default_factory=DynamicsParams)
     estimator: EstimatorParams = field(default_factory=EstimatorParams)
     mpc: MpcParams = field(default_factory=MpcParams)
-    lawnmower: LawnmowerParams = field(default_factory=LawnmowerParams)
+    tracking: TrackingParams = field(default_factory=TrackingParams)
     cover: CoverParams = field(default_factory=CoverParams)
     sharing: SharingParams = field(default_factory=SharingParams)
     planner: str = "mpc"
@@ -33,7 +32,7 @@ class AgentParams:
         self.dynamics.validate()
         self.estimator.validate()
         self.mpc.validate()
-        self.lawnmower.validate()
+        self.tracking.validate()
         self.cover.validate()
         self.sharing.validate()
         if self.planner not in PLANNERS:
@@ -49,16 +48,8 @@ class Agent:
         self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
         self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
         ids = sorted(fleet) or [uav_id]
-        if params.planner == "mpc":
-            self.planner = SmMpcPlanner(self.geometry.cones, params.seeker, params.dynamics,
-                                        self.estimator.unexplored, params.mpc)
-        elif params.planner == "cover":
-            self.planner = CoverPlanner(self.geometry.cones, params.seeker, params.dynamics,
-                                        self.estimator.unexplored, self.geometry, params.cover,
-                                        ids.index(uav_id), len(ids))
-        elif params.planner == "lawnmower":
-            self.planner = LawnmowerPlanner(params.estimator.region, ids.index(uav_id), len(ids),
-                                            params.dynamics, self.geometry, params.seeker, params.lawnmower)
+        self.planner = make_planner(params.planner, params, self.geometry, self.estimator.unexplored,
+                                    ids.index(uav_id), len(ids))
         self.state = None
         digests = PieceDigests()
         self.sender = DeltaSender(params.sharing, digests)
@@ -92,8 +83,7 @@ class Agent:
     def prepare(self):
         """Work of the next ``plan`` that needs neither the neighbours' estimates
         nor their plans (the SM-MPC's candidate tree), done while waiting for them."""
-        if hasattr(self.planner, "prepare"):
-            self.planner.prepare(self.state)
+        self.planner.prepare(self.state)
 
     def plan(self, neighbour_plans=()):
         """u_{i,k:k+h-1} given the plans [(start_state, inputs)] of lower-id neighbours."""

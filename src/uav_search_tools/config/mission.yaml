@@ -68,20 +68,15 @@
       lam: 100.0
       cell: 2.5
       heading_bins: 720
-    lawnmower: {margin: 2.0, turn_radius: 60.0, lead_in: 30.0, lookahead: 40.0, rate_gain: 2.0}
+    tracking: {margin: 2.0, turn_radius: 60.0, lead_in: 30.0, lookahead: 40.0, rate_gain: 2.0}   # lawnmower and cover
     cover:
       cell: 5.0
-      turn_radius: 60.0
-      lead_in: 30.0
-      lookahead: 40.0
-      rate_gain: 2.0
       recheck_steps: 10
       refly_share: true
       claim_plans: false
       end_margin: 10.0
       lookahead_candidates: 12
       plan_steps: 64
-      margin: 2.0
       straight_tolerance: 0.02
     sharing: {full_every: 20}
     planner: mpc

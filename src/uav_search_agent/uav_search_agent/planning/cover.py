@@ -2,13 +2,13 @@
 
 Beyond the paper (Sec. V plans h = 2 steps ahead): each UAV flies one straight
 pass at a cardinal heading at a time, reached by a Dubins path and tracked by
-pure pursuit (dubins.py). Its passes are first the lanes of its lawnmower share
-(lawnmower.py: the lane geometry that sees every point from all 8 cones), in the
+pure pursuit (tracker.py). Its passes are first the lanes of its share
+(lanes.py: the lane geometry that sees every point from all 8 cones), in the
 order of the shortest Dubins tour from where it is, then the share again
 (``refly_share``), or else the passes with value left in its own sets. Along a
 straight pass the seeker sees, through cone l, the ground at lateral offset e
 in a fixed range of distances ahead [a_min, a_max](l, e) (the footprint
-templates of mpc.py), so the value of every pass of one heading (the
+templates of raster.py), so the value of every pass of one heading (the
 unexplored (cone, cell) pairs it clears) is a few shifted row sums of a raster
 of Xbar_l. Passes may start and end outside the region: that is where the low
 cones see its borders from.
@@ -21,45 +21,37 @@ deterministic (ties: first heading E, N, W, S, then the lowest row).
 """
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 import shapely
 
-from uav_search_agent.planning import lawnmower
-from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
 from uav_search_agent.model.dynamics import rollout
-from uav_search_agent.planning.mpc import FootprintTemplates, UnexploredRaster
-from uav_search_agent.model.seeker import reach
-
-HEADINGS = (0.0, math.pi / 2, math.pi, -math.pi / 2)      # E, N, W, S
-NAMES = ("E", "N", "W", "S")
+from uav_search_agent.planning import lanes
+from uav_search_agent.planning.dubins import shortest
+from uav_search_agent.planning.lanes import HEADINGS, NAMES
+from uav_search_agent.planning.planner import Planner
+from uav_search_agent.planning.raster import DeferredRaster, FootprintTemplates, UnexploredRaster
+from uav_search_agent.planning.tracker import PathFollower, TrackingParams, ahead, route
 
 
 @dataclass(frozen=True)
 class CoverParams:
     cell: float = 5.0                 # m, raster of the Xbar_l used to score passes
-    turn_radius: float = 60.0         # m, Dubins radius of the approach (>= V / yaw_rate_bound)
-    lead_in: float = 30.0             # m of straight flight before a pass
-    lookahead: float = 40.0           # m, pure pursuit
-    rate_gain: float = 2.0            # 1/s
     recheck_steps: int = 10           # re-decide every so many steps
     refly_share: bool = True          # once the share is flown, fly it again (as the lawnmower)
     claim_plans: bool = False         # discount what lower-id neighbours' plans will see (see docs)
     end_margin: float = 10.0          # m added at both ends of a pass (raster rounding)
     lookahead_candidates: int = 12    # passes ranked with their best successor
     plan_steps: int = 64              # inputs in the shared plan (<= bounds.max_inputs, 64)
-    margin: float = 2.0               # m, the lanes' tracking margin (as lawnmower.margin)
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
 
     def validate(self):
         if not (isinstance(self.cell, (int, float)) and math.isfinite(self.cell) and 1.0 <= self.cell <= 25.0):
             raise ValueError(f"cover.cell must be in [1, 25] m, got {self.cell!r}")
-        for name in ("turn_radius", "lookahead", "rate_gain", "straight_tolerance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"cover.{name} must be a finite number > 0, got {v!r}")
-        if not (isinstance(self.lead_in, (int, float)) and math.isfinite(self.lead_in) and self.lead_in >= 0):
-            raise ValueError(f"cover.lead_in must be a finite number >= 0, got {self.lead_in!r}")
+        v = self.straight_tolerance
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"cover.straight_tolerance must be a finite number > 0, got {v!r}")
         if not (isinstance(self.plan_steps, int) and 2 <= self.plan_steps <= 64):
             raise ValueError(f"cover.plan_steps must be an integer in [2, 64], got {self.plan_steps!r}")
         if not (isinstance(self.end_margin, (int, float)) and math.isfinite(self.end_margin)
@@ -72,13 +64,11 @@ class CoverParams:
         for name in ("refly_share", "claim_plans"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"cover.{name} must be true or false, got {getattr(self, name)!r}")
-        if not (isinstance(self.margin, (int, float)) and math.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"cover.margin must be a finite number >= 0, got {self.margin!r}")
         return self
 
 
 class CoverRaster(UnexploredRaster):
-    """The raster of mpc.py (cell centres inside Xbar_l), plus, for every part of a
+    """The UnexploredRaster (cell centres inside Xbar_l), plus, for every part of a
     changed piece, the cell of a point on that part: a sliver narrower than a cell
     still marks a cell, so the planner goes on until the exact set is empty."""
 
@@ -132,19 +122,46 @@ def band(templates, k, altitude, min_cells):
     return out
 
 
-class CoverPlanner:
+class Pass(NamedTuple):
+    """A candidate pass and its rating (CoverPlanner._rate)."""
+    score: float            # value per second
+    heading: int            # index into HEADINGS
+    row: int                # row of the raster's view at that heading
+    lateral: float          # its lateral coordinate (y for E/W, x for N/S), m
+    approach: tuple         # pose (x, y, heading) ``lead_in`` before its start
+    end: tuple              # (x, y)
+    span: tuple             # (u0, u1), the view's columns it flies over
+    value: int              # the unexplored (cone, cell) pairs it clears
+    seconds: float          # Dubins approach, lead-in and pass
+    ends: tuple             # a lane's (approach, end) (flown whole), or None
+
+
+class Queued(NamedTuple):
+    """A predicted input: u from ``state``, whose nearest path point is ``index``."""
+    input: float
+    state: object
+    index: int
+
+
+class CoverPlanner(Planner):
     """Per UAV: the current pass (Dubins approach + straight pass), re-decided
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
-    def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(), index=0, count=1):
-        self.params = params.validate()
+    def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(),
+                 tracking=TrackingParams(), index=0, count=1):
+        self.params, self.tracking = params.validate(), tracking.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
         self.region, self.index, self.count = unexplored.tiling.region, index, count
-        self.raster = CoverRaster(unexplored, params.cell, margin=reach(seeker, 100.0) + 10.0)
+        self._deferred = DeferredRaster(CoverRaster, unexplored, params.cell, seeker)
         self.templates = FootprintTemplates(seeker, cones, params.cell, 360)
         self._bands, self._lanes = {}, {}
-        self.follower, self.goal, self.goal_value, self.pass_index, self.steps = None, None, 0, 0, 0
+        self.follower, self.goal, self.pass_index, self.steps = None, None, 0, 0      # goal: the Pass flown
         self.queue, self._queue_end, self.flown = [], None, set()
+
+    @property
+    def raster(self):
+        """The CoverRaster (None until the first state planned from)."""
+        return self._deferred.raster
 
     def bands(self, altitude):
         key = round(float(altitude), 6)
@@ -155,18 +172,18 @@ class CoverPlanner:
 
     def lanes(self, altitude):
         """(own, all, LaneGeometry): per heading, [(view row, lateral coordinate)] of this UAV's share
-        of the lawnmower's lanes (lawnmower.py), and of all of them."""
+        of the lanes (lanes.py), and of all of them."""
         key = round(float(altitude), 6)
         if key not in self._lanes:
-            found, geom = lawnmower.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
-                                       self.params.margin)
-            self._lanes[key] = (self._rows(lawnmower.share(found, self.index, self.count)), self._rows(found), geom)
+            found, geom = lanes.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
+                                      self.tracking.margin)
+            self._lanes[key] = (self._rows(lanes.share(found, self.index, self.count)), self._rows(found), geom)
         return self._lanes[key]
 
-    def _rows(self, lanes):
+    def _rows(self, found):
         r = self.raster
         out = [[] for _ in HEADINGS]
-        for name, c in lanes:
+        for name, c in found:
             k = NAMES.index(name)
             i = j = int(math.floor((c - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
             out[k].append((grid_to_view(k, i, j, r.nx, r.ny)[0], c))
@@ -176,9 +193,9 @@ class CoverPlanner:
         """The inputs of the next ``plan_steps`` steps along the current pass (the
         first is applied; neighbours roll the rest out to see where this UAV goes)."""
         self.steps += 1
-        done = self.follower is None or self.follower.remaining <= self.params.lookahead
+        done = self.follower is None or self.follower.finished
         if done or self.steps % self.params.recheck_steps == 0:
-            self.raster.sync(unexplored)
+            self._deferred.at(state.z).sync(unexplored)
             self._decide(state, neighbour_plans, done)
         if self.follower is None:
             return tuple(0.0 for _ in range(horizon))
@@ -188,20 +205,20 @@ class CoverPlanner:
         """Predicted inputs from ``state`` on: kept from step to step (the world
         applies the first input with the same dynamics, so the prediction holds)."""
         q = self.queue
-        if len(q) > 1 and q[0][1] != state and q[1][1] == state:
+        if len(q) > 1 and q[0].state != state and q[1].state == state:
             q.pop(0)
-        if not q or q[0][1] != state:
+        if not q or q[0].state != state:
             q.clear()
             s, idx = state, self.follower.index
         else:
             s, idx = self._queue_end
         while len(q) < self.params.plan_steps:
             u, nxt, idx = self.follower.advance(s, idx)
-            q.append((u, s, idx))
+            q.append(Queued(u, s, idx))
             s = nxt
         self._queue_end = (s, idx)
-        self.follower.index = q[0][2]
-        return tuple(u for u, _, _ in q)
+        self.follower.index = q[0].index
+        return tuple(e.input for e in q)
 
     # --- deciding ------------------------------------------------------------------
     def _decide(self, state, neighbour_plans, done):
@@ -217,9 +234,9 @@ class CoverPlanner:
         if not done and self.goal is not None:
             if self.follower.index >= self.pass_index:      # on the pass: fly it to its end
                 return
-            k, row, _ = self.goal
-            left = self._passes(masks, k, state.z)[0][row]
-            if (k, row) in self.flown or left * 2 >= self.goal_value > 0:
+            k, row = self.goal.heading, self.goal.row
+            left, _, _ = self._passes(masks, k, state.z)
+            if (k, row) in self.flown or left[row] * 2 >= self.goal.value > 0:
                 return
         best = self._best((state.x, state.y, state.heading), masks, state.z)
         if best is None:
@@ -228,15 +245,11 @@ class CoverPlanner:
         self._follow((state.x, state.y, state.heading), best)
 
     def _follow(self, pose, choice):
-        p = self.params
-        _, k, row, lat, approach, end = choice[:6]
-        h = HEADINGS[k]
-        _, pts = path_points(pose, approach, p.turn_radius)
-        self.pass_index = len(pts) - 1
-        stop = (end[0] + p.lookahead * math.cos(h), end[1] + p.lookahead * math.sin(h))
-        self.follower = PathFollower(np.vstack([pts, line_points(approach[:2], stop)[1:]]), self.dynamics,
-                                     p.lookahead, p.rate_gain)
-        self.goal, self.goal_value = (k, row, lat), choice[7]
+        """Fly the Pass ``choice`` from ``pose``."""
+        path = route(pose, [(choice.approach, choice.end)], self.tracking)
+        self.pass_index = path.starts[0]
+        self.follower = PathFollower(path.points, self.dynamics, self.tracking)
+        self.goal = choice
         self.queue = []
 
     # --- scoring -------------------------------------------------------------------
@@ -333,25 +346,29 @@ class CoverPlanner:
         return rows
 
     def _rate(self, pose, k, row, lat, value, u0, u1, ends=None):
-        """(score, k, row, lat, approach pose, pass end, (u0, u1), value, seconds, ends):
-        score = value per second of flight (Dubins approach, lead-in, pass). A lane
-        is flown whole (``ends``: its approach pose and end, lawnmower.lane_ends);
+        """The Pass of view row ``row`` at heading k, flown from ``pose``: score =
+        value per second of flight (Dubins approach, lead-in, pass). A lane is
+        flown whole (``ends``: its approach pose and end, lanes.lane_ends);
         another row from u0 to u1, widened by ``end_margin``."""
         p, h = self.params, HEADINGS[k]
         if ends is None:
             m = int(math.ceil(p.end_margin / p.cell))
             a, b = self._pass_pose(k, lat, u0 - m), self._pass_pose(k, lat, u1 + m)
-            approach = (a[0] - p.lead_in * math.cos(h), a[1] - p.lead_in * math.sin(h), h)
+            approach = ahead(a, h, -self.tracking.lead_in)
             u0, u1 = u0 - m, u1 + m
         else:
             approach, b = ends
-        t = (shortest(pose, approach, p.turn_radius)[0] + math.dist(approach[:2], b)) / self.dynamics.speed
-        return (value / t, k, row, lat, approach, b, (u0, u1), value, t, ends)
+        flight = shortest(pose, approach, self.tracking.turn_radius).length + math.dist(approach[:2], b)
+        t = flight / self.dynamics.speed
+        return Pass(value / t, k, row, lat, approach, b, (u0, u1), value, t, ends)
+
+    def _rerate(self, pose, choice):
+        """The Pass ``choice`` rated again from ``pose`` (a row's span, already
+        widened by ``end_margin``, is widened once more)."""
+        return self._rate(pose, choice.heading, choice.row, choice.lateral, choice.value, *choice.span, choice.ends)
 
     def _exit_pose(self, choice):
-        h = HEADINGS[choice[1]]
-        b = choice[5]
-        return (b[0] + self.params.lookahead * math.cos(h), b[1] + self.params.lookahead * math.sin(h), h)
+        return ahead(choice.end, HEADINGS[choice.heading], self.tracking.lookahead)
 
     def _best(self, pose, masks, altitude):
         """The next pass: while this UAV's share has lanes it has not flown, the first
@@ -360,25 +377,26 @@ class CoverPlanner:
         the UAV where its neighbours fly, so their estimates reach it), else the best
         of the lanes with value left, then of every row, by value per second of the
         pass and of the best pass after it (two-pass look-ahead)."""
-        own, lanes, geom = self.lanes(altitude)
+        own, every, geom = self.lanes(altitude)
         mine, found = [], []
         for k in range(len(HEADINGS)):
             value, u0, u1 = self._passes(masks, k, altitude)
             ours = {row for row, _ in own[k]}
-            for row, lat in lanes[k]:
+            for row, lat in every[k]:
                 own_lane = row in ours and (k, row) not in self.flown
                 if value[row] > 0 or own_lane:
-                    approach, _, end = lawnmower.lane_ends(self.region, (NAMES[k], lat), geom, self.params.lead_in)
-                    c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]), (approach, end))
+                    ends = lanes.lane_ends(self.region, lanes.Lane(NAMES[k], lat), geom, self.tracking.lead_in)
+                    c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]),
+                                   (ends.approach, ends.end))
                     (mine if own_lane else found).append(c)
         if not mine and self.params.refly_share and all((k, row) in self.flown for k in range(len(HEADINGS))
                                                          for row, _ in own[k]):
             self.flown.clear()
             return self._best(pose, masks, altitude)
         if mine:
-            jobs = [(c[4], self._exit_pose(c)) for c in mine]
-            first = mine[lawnmower.best_order(pose, jobs, self.params.turn_radius)[0]]
-            self.flown.add(first[1:3])
+            jobs = [lanes.Job(c.approach, self._exit_pose(c)) for c in mine]
+            first = mine[lanes.best_order(pose, jobs, self.tracking.turn_radius)[0]]
+            self.flown.add((first.heading, first.row))
             return first
         if not found:
             for k in range(len(HEADINGS)):
@@ -391,17 +409,17 @@ class CoverPlanner:
         """The candidate A maximising (v_A + v_B) / (t_A + t_B from A's end), over the
         best few by value per second; ties: enumeration order."""
         p = self.params
-        top = sorted(range(len(found)), key=lambda n: -found[n][0])[:p.lookahead_candidates]
+        top = sorted(range(len(found)), key=lambda n: -found[n].score)[:p.lookahead_candidates]
         best, best_score = None, -1.0
         for n in top:
             a = found[n]
             end = self._exit_pose(a)
-            score = a[0]
+            score = a.score
             for m in top:
-                if m == n or (found[m][1], found[m][2]) == (a[1], a[2]):
+                if m == n or (found[m].heading, found[m].row) == (a.heading, a.row):
                     continue
-                b = self._rate(end, *found[m][1:4], found[m][7], *found[m][6], found[m][9])
-                score = max(score, (a[7] + b[7]) / (a[8] + b[8]))
+                b = self._rerate(end, found[m])
+                score = max(score, (a.value + b.value) / (a.seconds + b.seconds))
             if score > best_score:
                 best, best_score = a, score
         return best

@@ -1,5 +1,5 @@
-"""Dubins paths (shortest paths of bounded curvature between two poses) and a
-pure-pursuit follower that turns a path into the inputs u of eq. (28).
+"""Dubins paths: shortest paths of bounded curvature between two poses (the
+pure-pursuit follower that flies them is in tracker.py).
 
 A pose is (x, y, heading). A path is three segments, each L (left turn), S
 (straight) or R (right turn) of radius ``radius``: the six Dubins words
@@ -7,12 +7,16 @@ LSL, RSR, LSR, RSL, RLR, LRL. Every candidate is integrated and kept only if
 it ends on the goal pose, so the word formulas are checked, not trusted.
 """
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from uav_search_agent.model.dynamics import rollout
-
 TWO_PI = 2.0 * math.pi
+
+
+class DubinsPath(NamedTuple):
+    length: float
+    segments: list          # [(kind L, S or R, length)]
 
 
 def _mod(a):
@@ -67,7 +71,7 @@ def _advance(pose, kind, length, radius):
 
 
 def shortest(start, goal, radius):
-    """(length, [(kind, length), ...]) of the shortest Dubins path start -> goal."""
+    """The shortest DubinsPath start -> goal."""
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     d = math.hypot(dx, dy) / radius
     th = math.atan2(dy, dx) if d > 0 else 0.0
@@ -82,8 +86,8 @@ def shortest(start, goal, radius):
         if err > 1e-6 * max(1.0, radius) or herr > 1e-6:
             continue
         total = sum(v for _, v in segs)
-        if best is None or total < best[0]:
-            best = (total, segs)
+        if best is None or total < best.length:
+            best = DubinsPath(total, segs)
     if best is None:            # cannot happen for a valid radius; keep a clear error
         raise ValueError(f"no Dubins path from {start} to {goal}")
     return best
@@ -108,47 +112,3 @@ def path_points(start, goal, radius, spacing=1.0):
 def line_points(start_xy, end_xy, spacing=1.0):
     n = max(1, int(math.ceil(math.dist(start_xy, end_xy) / spacing)))
     return np.linspace(start_xy, end_xy, n + 1)
-
-
-class PathFollower:
-    """Pure pursuit along a polyline: aim at the point ``lookahead`` metres
-    further along the path than the nearest one; desired yaw rate
-    2 V sin(angle to aim) / lookahead, yaw-rate loop u = gain (r_des - r)."""
-
-    def __init__(self, points, dynamics, lookahead=40.0, rate_gain=2.0, spacing=1.0):
-        self.points, self.dynamics = points, dynamics
-        self.lookahead, self.rate_gain, self.spacing = lookahead, rate_gain, spacing
-        self.index = 0
-
-    @property
-    def remaining(self):
-        """Metres of path left beyond the nearest point."""
-        return (len(self.points) - 1 - self.index) * self.spacing
-
-    def _nearest(self, x, y, start):
-        window = self.points[start:start + int(200 / self.spacing)]
-        return start + int(np.argmin(np.sum((window - (x, y)) ** 2, axis=1)))
-
-    def _input(self, state, index):
-        dyn = self.dynamics
-        aim = self.points[min(len(self.points) - 1, index + int(round(self.lookahead / self.spacing)))]
-        ang = math.remainder(math.atan2(aim[1] - state.y, aim[0] - state.x) - state.heading, TWO_PI)
-        dist = max(self.lookahead, math.hypot(aim[0] - state.x, aim[1] - state.y))
-        r_des = max(-dyn.yaw_rate_bound, min(dyn.yaw_rate_bound, 2 * dyn.speed * math.sin(ang) / dist))
-        return max(-dyn.input_bound, min(dyn.input_bound, self.rate_gain * (r_des - state.yaw_rate)))
-
-    def advance(self, state, index):
-        """(u, next state, index of the point nearest to ``state``), searching from ``index``."""
-        idx = self._nearest(state.x, state.y, index)
-        u = self._input(state, idx)
-        return u, rollout(state, (u,), self.dynamics)[0], idx
-
-    def inputs(self, state, horizon):
-        """u_{k..k+h-1}; advances the follower's progress to the state's nearest point."""
-        out, s, idx = [], state, self.index
-        for n in range(horizon):
-            u, s, idx = self.advance(s, idx)
-            if n == 0:
-                self.index = idx
-            out.append(u)
-        return tuple(out)

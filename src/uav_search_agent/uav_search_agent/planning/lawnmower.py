@@ -1,221 +1,39 @@
 """Baseline planner: a boustrophedon (lawnmower) survey that certifies the region.
 
-Geometry (docs/model.md, "Lawnmower"), derived from the seeker and the cones,
-not tuned: a UAV flying straight at heading psi sees ground point (d ahead,
-e to the side) through cone l iff it lies in F_l, and it samples every
-V T metres. The cones whose F_l meet the axis ahead are the lane's "forward"
-cones (for heading east: cone 3, low, and cone 7, high). Along a lane a point
-at lateral offset e is seen through forward cone l iff the length of
-F_l cap {lateral = e} is at least V T. Hence:
-  - half swath w = min_l (largest e with that length >= V T) - margin;
-  - lanes every s <= 2 w, ceil(width / 2w) of them per axis;
-  - entry: the lane starts max_{l,|e|<=s/2} d_min,l(e) + margin before the border
-    (the border's first sample must not be past F_l yet);
-  - exit: it ends max(0, min_l d_max,l - V T - margin) before the far border
-    (some sample sees the far border at distance <= d_max,l).
-Every point is then seen from each of the 8 cones: lanes flown east, north,
-west and south, 2 cones each. The lanes (4 headings x lanes) are split into
-contiguous blocks, one per UAV; each UAV flies its block in the order of the
-shortest total Dubins length (turn radius ``turn_radius``), each lane entered
-``lead_in`` metres early so that the pure-pursuit tracker has settled.
+Each UAV flies its share of the lanes (lanes.py: they see every point from
+all 8 cones) in the order of the shortest total Dubins length, each lane
+entered ``tracking.lead_in`` metres early so that the pure-pursuit tracker
+(tracker.py) has settled; when its share is flown, it flies it again.
 """
-from dataclasses import dataclass
-import itertools
-import math
-
-import numpy as np
-from shapely.geometry import LineString
-
-from uav_search_agent.planning.dubins import PathFollower, line_points, path_points, shortest
-from uav_search_agent.model.dynamics import UavState
-
-HEADINGS = {"E": 0.0, "N": math.pi / 2, "W": math.pi, "S": -math.pi / 2}
+from uav_search_agent.planning import lanes
+from uav_search_agent.planning.planner import Planner
+from uav_search_agent.planning.tracker import PathFollower, TrackingParams, ahead, route
 
 
-@dataclass(frozen=True)
-class LawnmowerParams:
-    margin: float = 2.0               # m, taken off the swath and added to the lane ends
-    turn_radius: float = 60.0         # m, Dubins radius (>= V / yaw_rate_bound = 55 m)
-    lead_in: float = 30.0             # m of straight flight before a lane starts
-    lookahead: float = 40.0           # m, pure pursuit
-    rate_gain: float = 2.0            # 1/s, input per rad/s of yaw-rate error
-
-    def validate(self):
-        for name in ("margin", "lead_in"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"lawnmower.{name} must be a finite number >= 0, got {v!r}")
-        for name in ("turn_radius", "lookahead", "rate_gain"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"lawnmower.{name} must be a finite number > 0, got {v!r}")
-        return self
-
-
-@dataclass(frozen=True)
-class LaneGeometry:
-    half_swath: float      # w, m
-    entry: float           # m before the near border where a lane starts
-    exit: float            # m before the far border where it may end
-    forward_cones: tuple   # cone indices seen along the lane's axis, for heading east
-
-
-def forward_interval(part, e):
-    """[d_min, d_max] of F_l cap {lateral = e} for a UAV at the origin heading east, or None."""
-    cut = part.intersection(LineString([(-1e4, e), (1e4, e)]))
-    if cut.is_empty or cut.length <= 0:
-        return None
-    x0, _, x1, _ = cut.bounds
-    return x0, x1
-
-
-def _half_width(part, min_len, top):
-    """Largest e in [0, top] with |F_l cap {lateral = +-e}| >= min_len (the length is concave in e)."""
-    def ok(e):
-        return all((iv := forward_interval(part, s)) is not None and iv[1] - iv[0] >= min_len for s in (e, -e))
-    if not ok(0.0):
-        return 0.0
-    lo, hi = 0.0, top
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
-
-
-def cone_parts_heading_east(geometry, seeker, altitude):
-    """F_{i,l} of a UAV at the origin, heading east, at ``altitude``."""
-    return geometry.cone_footprints(UavState(0.0, 0.0, altitude, heading=0.0), seeker)[1]
-
-
-def swath(geometry, seeker, dynamics, altitude, margin):
-    """(half swath w, forward cones, F_{i,l} heading east, V T), from exact polygons."""
-    parts = cone_parts_heading_east(geometry, seeker, altitude)
-    step = dynamics.speed * dynamics.period
-    forward = tuple(l for l, p in enumerate(parts)
-                    if (iv := forward_interval(p, 0.0)) is not None and iv[1] > max(iv[0], 0.0))
-    top = max(p.bounds[3] for p in parts if not p.is_empty)
-    w = min(_half_width(parts[l], step, top) for l in forward) - margin
-    if w <= 0:
-        raise ValueError("lawnmower: the footprint's forward cones leave no swath (margin too large?)")
-    return w, forward, parts, step
-
-
-def lanes(region, geometry, seeker, dynamics, altitude, margin):
-    """(lane list, LaneGeometry): lanes as (heading name, lateral coordinate), the
-    east-west lanes first (each flown west then east), then the north-south ones."""
-    w, forward, parts, step = swath(geometry, seeker, dynamics, altitude, margin)
-    x0, y0, x1, y1 = region
-    out, spacing = [], {}
-    for axis, (a0, a1), dirs in (("y", (y0, y1), ("W", "E")), ("x", (x0, x1), ("S", "N"))):
-        n = max(1, math.ceil((a1 - a0) / (2 * w)))
-        spacing[axis] = (a1 - a0) / n
-        for k in range(n):
-            out.extend((d, a0 + (k + 0.5) * spacing[axis]) for d in dirs)
-    half = max(spacing.values()) / 2
-    d_min = max(forward_interval(parts[l], e)[0] for l in forward for e in (-half, 0.0, half))
-    d_max = min(forward_interval(parts[l], e)[1] for l in forward for e in (-half, 0.0, half))
-    geom = LaneGeometry(w, d_min + margin, max(0.0, d_max - step - margin), forward)
-    return out, geom
-
-
-def lane_ends(region, lane, geom, lead_in):
-    """(approach pose (x, y, heading), lane start (x, y), lane end (x, y)) of a lane."""
-    x0, y0, x1, y1 = region
-    d, c = lane
-    h = HEADINGS[d]
-    if d in ("E", "W"):
-        near, far = (x0, x1) if d == "E" else (x1, x0)
-        sgn = 1.0 if d == "E" else -1.0
-        start, end = (near - sgn * geom.entry, c), (far - sgn * geom.exit, c)
-        approach = (start[0] - sgn * lead_in, c, h)
-    else:
-        near, far = (y0, y1) if d == "N" else (y1, y0)
-        sgn = 1.0 if d == "N" else -1.0
-        start, end = (c, near - sgn * geom.entry), (c, far - sgn * geom.exit)
-        approach = (c, start[1] - sgn * lead_in, h)
-    return approach, start, end
-
-
-def share(lanes, index, count):
-    """The lanes [(heading name, lateral coordinate)] UAV ``index`` of ``count`` flies
-    first. The first half of the fleet takes the east-west lanes, the rest the
-    north-south ones; within a group of G, the lanes of one heading are cut into
-    G contiguous blocks and UAV g takes block g of the first heading (W or S) and
-    block g + ceil(G / 2) of the other, so that its lanes of opposite headings are
-    far enough apart for plain U-turns (racetrack)."""
-    if count == 1:
-        return list(lanes)
-    ew = count // 2
-    group, g, size = (("W", "E"), index, ew) if index < ew else (("S", "N"), index - ew, count - ew)
-    out = []
-    for h, shift in zip(group, (0, -(-size // 2))):
-        mine = sorted(c for name, c in lanes if name == h)
-        b = (g + shift) % size
-        out.extend((h, c) for c in mine[round(b * len(mine) / size):round((b + 1) * len(mine) / size)])
-    return out
-
-
-def best_order(pose, jobs, radius):
-    """Order of ``jobs`` [(approach pose, end pose)] with the shortest total Dubins
-    length from ``pose``: exhaustive up to 6 jobs, nearest-next beyond."""
-    if len(jobs) <= 6:
-        def cost(order):
-            total, p = 0.0, pose
-            for j in order:
-                total += shortest(p, jobs[j][0], radius)[0]
-                p = jobs[j][1]
-            return total
-        return list(min(itertools.permutations(range(len(jobs))), key=cost))
-    order, left, p = [], list(range(len(jobs))), pose
-    while left:
-        j = min(left, key=lambda k: shortest(p, jobs[k][0], radius)[0])
-        order.append(j)
-        left.remove(j)
-        p = jobs[j][1]
-    return order
-
-
-def route(pose, legs, radius, overrun, spacing=1.0):
-    """Polyline: Dubins to each leg's approach pose, then straight along it to its
-    end and ``overrun`` metres on (the tracker aims that far ahead, so the UAV
-    is still on the lane at its end). legs: [(approach pose, end (x, y))]."""
-    pieces, p = [np.array([pose[:2]])], pose
-    for approach, end in legs:
-        _, pts = path_points(p, approach, radius, spacing)
-        h = approach[2]
-        stop = (end[0] + overrun * math.cos(h), end[1] + overrun * math.sin(h))
-        pieces.append(pts[1:])
-        pieces.append(line_points(approach[:2], stop, spacing)[1:])
-        p = (stop[0], stop[1], h)
-    return np.vstack(pieces)
-
-
-class LawnmowerPlanner:
-    def __init__(self, region, index, count, dynamics, geometry, seeker, params=LawnmowerParams()):
+class LawnmowerPlanner(Planner):
+    def __init__(self, region, index, count, dynamics, geometry, seeker, tracking=TrackingParams()):
         self.region, self.index, self.count = region, index, count
         self.dynamics, self.geometry, self.seeker = dynamics, geometry, seeker
-        self.params = params.validate()
+        self.tracking = tracking.validate()
         self.lanes = self.geom = self.follower = None
 
     def _new_route(self, state):
         """Lanes at the UAV's altitude (on first use), then the route of its block."""
+        t = self.tracking
         if self.lanes is None:
-            all_lanes, self.geom = lanes(self.region, self.geometry, self.seeker, self.dynamics, state.z,
-                                         self.params.margin)
-            self.lanes = share(all_lanes, self.index, self.count)
-        p = self.params
-        legs = [lane_ends(self.region, lane, self.geom, p.lead_in) for lane in self.lanes]
-        ahead = p.lookahead
-        jobs = [(a, (e[0] + ahead * math.cos(a[2]), e[1] + ahead * math.sin(a[2]), a[2])) for a, _, e in legs]
+            all_lanes, self.geom = lanes.lanes(self.region, self.geometry, self.seeker, self.dynamics, state.z,
+                                               t.margin)
+            self.lanes = lanes.share(all_lanes, self.index, self.count)
+        legs = [lanes.lane_ends(self.region, lane, self.geom, t.lead_in) for lane in self.lanes]
+        jobs = [lanes.Job(leg.approach, ahead(leg.end, leg.approach[2], t.lookahead)) for leg in legs]
         pose = (state.x, state.y, state.heading)
-        order = best_order(pose, jobs, p.turn_radius)
-        pts = route(pose, [(legs[j][0], legs[j][2]) for j in order], p.turn_radius, ahead)
-        self.follower = PathFollower(pts, self.dynamics, p.lookahead, p.rate_gain)
+        order = lanes.best_order(pose, jobs, t.turn_radius)
+        path = route(pose, [(legs[j].approach, legs[j].end) for j in order], t)
+        self.follower = PathFollower(path.points, self.dynamics, t)
 
     def plan(self, state, unexplored=None, neighbour_plans=(), horizon=2):
         """Inputs for the next ``horizon`` steps (the first is applied); when the
         block is flown, it is flown again from where the UAV is."""
-        if self.follower is None or self.follower.remaining <= self.params.lookahead:
+        if self.follower is None or self.follower.finished:
             self._new_route(state)
         return self.follower.inputs(state, horizon)
-
