@@ -55,7 +55,7 @@ def test_candidates_skip_the_raster_only_when_nothing_is_in_reach():
     for d in range(60, 200, 4):
         x, y = 150.0 + d * math.cos(0.4), 150.0 + d * math.sin(0.4)
         planner, sets = planner_with({l: shapely.box(x - 1, y - 1, x + 1, y + 1) for l in range(8)})
-        flat = planner.predicted_unexplored(sets)
+        flat = planner.predicted_unexplored(state, sets)
         live = planner._live_near(state, flat)
         got = planner.candidates(state, flat)
         planner._live_near = lambda *_: True                # the full computation

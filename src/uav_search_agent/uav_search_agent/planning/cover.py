@@ -170,7 +170,7 @@ class CoverPlanner(Planner):
             self._bands[key] = [band(self.templates, k, altitude, min_cells) for k in range(4)]
         return self._bands[key]
 
-    def lanes(self, altitude):
+    def lane_rows(self, altitude):
         """(own, all, LaneGeometry): per heading, [(view row, lateral coordinate)] of this UAV's share
         of the lanes (lanes.py), and of all of them."""
         key = round(float(altitude), 6)
@@ -377,7 +377,7 @@ class CoverPlanner(Planner):
         the UAV where its neighbours fly, so their estimates reach it), else the best
         of the lanes with value left, then of every row, by value per second of the
         pass and of the best pass after it (two-pass look-ahead)."""
-        own, every, geom = self.lanes(altitude)
+        own, every, geom = self.lane_rows(altitude)
         mine, found = [], []
         for k in range(len(HEADINGS)):
             value, u0, u1 = self._passes(masks, k, altitude)
