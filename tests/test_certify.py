@@ -16,6 +16,7 @@ from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_world.truth import area_at, step_metrics, summarize, time_to_certify
+from helpers import tiled
 
 REGION = (0.0, 0.0, 300.0, 300.0)
 
@@ -48,7 +49,7 @@ def test_step_metrics_carry_the_max_over_uavs_and_the_certificate():
 
     def estimate(side):
         sets = [box(0, 0, side, side) if side else shapely.Polygon()] * 8
-        return Estimate(targets={}, unexplored=TiledSets.from_sets(tiling, sets))
+        return Estimate(targets={}, unexplored=tiled(tiling, sets))
     rec = step_metrics(3, 0.5, [estimate(9.0), estimate(100.0)], [1, 2], [])
     assert rec["unexplored_area_max"] == pytest.approx(10000.0) and rec["unexplored_area"] == pytest.approx(5040.5)
     assert rec["certified"] is False

@@ -10,8 +10,10 @@ import pytest
 import shapely
 
 from uav_search_agent.agent import AgentParams
-from uav_search_agent.estimation.estimate_delta import (DeltaReceiver, DeltaSender, EstimateDelta, PieceDigests, SharingParams,
-                                             full_delta)
+from uav_search_agent.estimation.estimate_delta import DeltaSender, EstimateDelta, PieceDigests, SharingParams, full_delta
+from uav_search_agent.estimation.estimator import EstimatorParams
+from uav_search_agent.estimation.stream import EstimateStream
+from uav_search_agent.protocol import wire
 from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.truth import invariant_violations
@@ -37,7 +39,7 @@ def test_deltas_give_the_sets_of_full_estimates_bit_for_bit(seed):
         delta.step()
         for i in full.agents:
             assert same_sets(full.agents[i].estimator, delta.agents[i].estimator), (seed, k, i)
-    assert sum(a.receiver.gaps for a in delta.agents.values()) == 0
+    assert sum(a.stream.gaps for a in delta.agents.values()) == 0
     # the deltas were deltas: far fewer bytes than the full estimates
     assert sum(delta.estimate_bytes) < 0.5 * sum(full.estimate_bytes)
 
@@ -53,8 +55,8 @@ def test_a_delta_over_a_gap_fuses_only_its_pieces_and_is_a_superset():
     est.unexplored.subtract([shapely.box(0, 0, 120, 120)] * len(est.unexplored))
     delta = sender.share(1, est, [2])
     assert delta.base == 0 and 0 < len(delta.index) < est.unexplored.pieces.size
-    receiver = DeltaReceiver(est.unexplored.tiling, len(est.unexplored))
-    got, complete = receiver.receive(1, delta)          # never heard the base: a gap
+    receiver = EstimateStream(EstimatorParams(), len(est.unexplored))
+    got, complete = receiver.apply(1, delta)          # never heard the base: a gap
     assert not complete and receiver.gaps == 1 and 1 not in receiver.mirrors
     mine, theirs = got.unexplored.pieces, est.unexplored.pieces
     assert np.all(shapely.is_empty(theirs) | shapely.covers(mine, theirs))     # a superset, piece by piece
@@ -66,8 +68,8 @@ def test_a_delta_over_a_gap_fuses_only_its_pieces_and_is_a_superset():
     assert invariant_violations(2, other.estimator, m.scenario.targets) == []
     # a wrong digest is a gap too; the next full estimate repairs the mirror
     bad = replace(sender.share(2, est, [2]), digest=b"\0" * 16)
-    assert receiver.receive(1, bad)[1] is False and receiver.gaps == 2
-    assert receiver.receive(1, full_delta(3, est))[1] is True and receiver.complete(1, 3)
+    assert receiver.apply(1, bad)[1] is False and receiver.gaps == 2
+    assert receiver.apply(1, full_delta(3, est))[1] is True and receiver.complete(1, 3)
 
 
 def test_full_every_and_new_neighbours_get_full_estimates():
@@ -94,13 +96,13 @@ def test_loss_and_delay_keep_the_guarantee_and_the_mirrors_converge():
         for i, a in m.agents.items():
             assert invariant_violations(i, a.estimator, m.scenario.targets) == [], (k, i)
         if k == faulty - 1:
-            assert sum(a.receiver.gaps for a in m.agents.values()) > 0      # the faults did cut mirrors
+            assert sum(a.stream.gaps for a in m.agents.values()) > 0      # the faults did cut mirrors
     k = m.steps - 1
     in_range = m.last_neighbours
     assert any(in_range.values())
     for r, ns in in_range.items():
         for n in ns:
-            mirror = m.agents[r].receiver.mirrors.get(n)
+            mirror = m.agents[r].stream.mirrors.get(n)
             assert mirror is not None and mirror[0] == k, (r, n)
             assert np.all(shapely.equals_exact(mirror[1], m.last_shared[n].unexplored.pieces, 0.0)), (r, n)
 
@@ -110,7 +112,7 @@ def test_the_digest_is_that_of_the_wire_bytes():
     m = mission(7, 1.0, 20)
     m.step()
     pieces = m.agents[1].estimate().unexplored.pieces
-    rebuilt = shapely.from_wkb(shapely.to_wkb(pieces, output_dimension=2, byte_order=1, flavor="iso"))
+    rebuilt = shapely.from_wkb(wire.encode_each(pieces))
     assert PieceDigests().state(pieces) == PieceDigests().state(rebuilt)
     changed = pieces.copy()
     changed[0, 0] = shapely.box(0, 0, 1, 1)
@@ -127,10 +129,7 @@ def delta_of(m, base_step, index):
 
 
 def decode(msg, m):
-    from uav_search_agent.ros.codec import SetDecoder
-    from uav_search_agent.ros.messages import delta_from_msg
-    tiling = m.agents[1].estimator.tiling
-    return delta_from_msg(msg, tiling, 8, SetDecoder(tiling.region, tiling))
+    return EstimateStream(m.agents[1].params.estimator, 8).decode(msg)
 
 
 def test_a_delta_message_round_trips_and_its_malformed_variants_are_rejected():

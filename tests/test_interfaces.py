@@ -10,6 +10,7 @@ import shapely
 from shapely.geometry import box
 
 from helpers import spin_until
+from uav_search_agent.protocol.wire import MessageError, SetDecoder
 
 MSG_TYPES = ["PolygonSet", "UavState", "ControlCommand", "PlannedInputs", "Detection", "Observation",
              "TargetEstimate", "SharedEstimate", "CommunicationGraph", "Obstacle", "TargetTruth", "GroundTruth",
@@ -100,10 +101,8 @@ def _with_nan():
 
 
 def test_polygon_set_round_trip_through_the_encoding():
-    from uav_search_agent.ros import codec as mcodec
-    from uav_search_agent.ros import messages as mc
     poly = shapely.union_all([box(0, 0, 10, 10), box(20, 20, 30, 35)])
-    back = mcodec.polygon_set_from_msg(sample("PolygonSet"), (0, 0, 300, 300))
+    back = SetDecoder((0, 0, 300, 300)).geometry(sample("PolygonSet"))
     assert back.equals_exact(poly, 0.0)
     msg = sample("PolygonSet")
     assert msg.area == pytest.approx(250.0) and msg.vertex_count == 8 and list(msg.bounds) == [0, 0, 30, 35]
@@ -124,12 +123,43 @@ def test_polygon_set_round_trip_through_the_encoding():
 ])
 def test_malformed_polygon_payload_is_rejected(corrupt, reason):
     """Through the decoder every receiver uses (the tiled form: a collection of members)."""
-    from uav_search_agent.ros import codec as mcodec
-    from uav_search_agent.ros import messages as mc
     msg = sample("PolygonSet")
     corrupt(msg)
-    with pytest.raises(mcodec.MessageError, match=reason):
-        mcodec.polygon_set_from_msg(msg, (0, 0, 300, 300))
+    with pytest.raises(MessageError, match=reason):
+        SetDecoder((0, 0, 300, 300)).geometry(msg)
+
+
+def test_the_decoder_holds_sets_to_the_configured_bounds():
+    """bounds.max_set_vertices and bounds.max_message_bytes, as configured: a set at
+    the bound is accepted, one vertex or one byte over it rejected with the reason."""
+    from uav_search_agent.protocol.message_bounds import MessageBounds
+    msg = sample("PolygonSet")                      # 8 vertices in two members
+    size = len(msg.wkb)
+    for bounds, accepted in ((MessageBounds(max_set_vertices=8), True), (MessageBounds(max_message_bytes=size), True),
+                             (MessageBounds(max_set_vertices=7), False), (MessageBounds(max_message_bytes=size - 1), False)):
+        decoder = SetDecoder((0, 0, 300, 300), bounds=bounds)
+        if accepted:
+            assert decoder.geometry(msg).area == pytest.approx(250.0)
+            continue
+        with pytest.raises(MessageError, match="8 vertices exceed 7" if bounds.max_set_vertices == 7
+                           else f"payload of {size} bytes exceeds {size - 1}"):
+            decoder.geometry(msg)
+
+
+def test_an_estimate_over_the_configured_vertex_bound_is_rejected_by_the_stream():
+    """The stream decodes with the receiver's MessageBounds: the same estimate is
+    accepted within bounds.max_set_vertices and rejected over it."""
+    from uav_search_agent.estimation.estimator import EstimatorParams
+    from uav_search_agent.estimation.stream import EstimateStream
+    from uav_search_agent.model.polygons import vertex_count
+    from uav_search_agent.protocol.message_bounds import MessageBounds
+    msg = sample("SharedEstimate")
+    most = max(s.vertex_count for s in msg.unexplored_sets)
+    assert most > 4 and vertex_count(box(1, 1, 4, 4)) == 4
+    est, whole = EstimateStream(EstimatorParams(), 8, MessageBounds(max_set_vertices=most)).receive(3, msg)
+    assert whole and sorted(est.targets) == [9]
+    with pytest.raises(MessageError, match=f"{most} vertices exceed {most - 1}"):
+        EstimateStream(EstimatorParams(), 8, MessageBounds(max_set_vertices=most - 1)).receive(3, msg)
 
 
 def _round_trip_by_name(cls, sent):

@@ -15,6 +15,7 @@ from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_world.truth import fig5_metrics, invariant_violations, step_metrics
+from helpers import tiled
 
 SEED = 1
 
@@ -229,8 +230,8 @@ def test_fig5_metric_groups_by_hand():
     """
     region = (0.0, 0.0, 100.0, 100.0)
     tiling = Tiling(region, 50.0)
-    a = TiledSets.from_sets(tiling, [box(0, 0, 10 * l, 10) for l in range(1, 9)])
-    b = TiledSets.from_sets(tiling, [box(*region)] + [EMPTY] * 7)
+    a = tiled(tiling, [box(0, 0, 10 * l, 10) for l in range(1, 9)])
+    b = tiled(tiling, [box(*region)] + [EMPTY] * 7)
     ea = Estimate(targets={1: box(0, 0, 2, 3), 2: box(1, 0, 3, 3)}, unexplored=a)
     eb = Estimate(targets={}, unexplored=b)
     m = fig5_metrics([ea, eb], [{}, {}])

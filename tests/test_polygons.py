@@ -7,9 +7,11 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon, box
 
-from uav_search_agent.model.polygons import (MAX_WKB_BYTES, PolygonSetError, from_wkb, outer_simplify, summary, to_wkb,
-                                       vertex_count)
+from uav_search_agent.model.polygons import outer_simplify, summary, vertex_count
+from uav_search_agent.protocol.message_bounds import MessageBounds
+from uav_search_agent.protocol.wire import PolygonSetError, decode as from_wkb, encode as to_wkb
 from uav_search_agent.model.tiles import TiledSets, Tiling
+from helpers import tiled
 
 REGION = (0.0, 0.0, 300.0, 300.0)
 
@@ -37,7 +39,7 @@ def test_wkb_round_trip_is_exact():
     (shapely.to_wkb(Point(1, 2)), "expected Polygon"),
     (shapely.to_wkb(Polygon([(0, 0), (10, 10), (10, 0), (0, 10)])), "invalid polygon"),
     (shapely.to_wkb(box(-50, 0, 10, 10)), "outside the region"),
-    (b"\x00" * (MAX_WKB_BYTES + 1), "exceeds"),
+    (b"\x00" * (MessageBounds().max_message_bytes + 1), "exceeds"),
 ])
 def test_malformed_payloads_are_rejected_with_a_reason(payload, reason):
     with pytest.raises(PolygonSetError, match=reason):
@@ -66,8 +68,8 @@ def test_outer_simplify_only_grows():
 def test_tiled_sets_equal_the_plain_operations():
     tiling = Tiling(REGION, 50.0)
     a_plain, b_plain = carved(3, 15), carved(4, 15)
-    a = TiledSets.from_sets(tiling, [a_plain])
-    b = TiledSets.from_sets(tiling, [b_plain])
+    a = tiled(tiling, [a_plain])
+    b = tiled(tiling, [b_plain])
     assert a.areas()[0] == pytest.approx(a_plain.area, rel=1e-9)
     cut = Polygon([(120, 30), (260, 80), (150, 210)])
     a.subtract([cut])
@@ -77,7 +79,7 @@ def test_tiled_sets_equal_the_plain_operations():
     assert a.areas()[0] == pytest.approx(expected.area, rel=1e-9)
     assert a.set_of(0).symmetric_difference(expected).area < 1e-6
     # encoding round trip keeps every piece bit for bit
-    back = TiledSets.from_sets(tiling, [from_wkb(to_wkb(a.set_of(0)), REGION)])
+    back = tiled(tiling, [from_wkb(to_wkb(a.set_of(0)), REGION)])
     assert np.all(shapely.equals_exact(back.pieces, a.pieces, 0.0))
     area, n, bounds = summary(a.set_of(0))
     assert area == pytest.approx(expected.area) and n == a.vertex_count(0)
@@ -85,10 +87,10 @@ def test_tiled_sets_equal_the_plain_operations():
 
 def test_union_area_cache_gives_the_uncached_value():
     tiling = Tiling(REGION, 50.0)
-    sets = TiledSets.from_sets(tiling, [carved(5, 10), carved(6, 10), box(*REGION)])
+    sets = tiled(tiling, [carved(5, 10), carved(6, 10), box(*REGION)])
     cache = {}
     assert sets.union_area(cache) == pytest.approx(box(*REGION).area)
-    sets.pieces[2] = TiledSets.from_sets(tiling, [carved(7, 10)]).pieces[0]
+    sets.pieces[2] = tiled(tiling, [carved(7, 10)]).pieces[0]
     expected = shapely.union_all([carved(5, 10), carved(6, 10), carved(7, 10)]).area
     assert sets.union_area(cache) == pytest.approx(expected, rel=1e-9)
     assert sets.union_area() == pytest.approx(expected, rel=1e-9)
@@ -99,14 +101,17 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
     cache, home tiles, a tiny capacity that forces evictions) rebuilds exactly the
     sender's pieces, step after step."""
     from uav_search_agent.estimation.estimator import Estimate
-    from uav_search_agent.ros.codec import SetDecoder, SetEncoder, tiled_set_msg
-    from uav_search_agent.ros.messages import estimate_from_msg, estimate_msg
+    from uav_search_agent.estimation.estimator import EstimatorParams
+    from uav_search_agent.estimation.stream import EstimateStream
+    from uav_search_agent.protocol.wire import SetDecoder
+    from uav_search_agent.ros.codec import SetEncoder, tiled_set_msg
+    from uav_search_agent.ros.messages import estimate_msg
     tiling = Tiling(REGION, 50.0)
     encoder = SetEncoder()
     cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)
-    twins = TiledSets.from_sets(tiling, [carved(8, 10)] * 2)       # equal pieces, distinct objects
+    twins = tiled(tiling, [carved(8, 10)] * 2)       # equal pieces, distinct objects
     assert encoder.messages(twins.pieces) == [tiled_set_msg(row) for row in twins.pieces]
-    sets = TiledSets.from_sets(tiling, [carved(8, 10), carved(9, 10)])
+    sets = tiled(tiling, [carved(8, 10), carved(9, 10)])
     target_sets = [box(5, 5, 9, 9)] * 2 + [box(5, 6, 8, 9)]          # the set object is kept, then changed
     previous = None
     for k, cut in enumerate([box(10, 10, 70, 90), Polygon([(120, 30), (260, 80), (150, 210)]), box(0, 0, 300, 20)]):
@@ -116,8 +121,11 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
         assert encoded == msg
         assert (encoded.targets[0].set is previous) == (k == 1)       # remembered while the set is the same
         previous = encoded.targets[0].set
-        for decoder in (cached, tiny, SetDecoder(REGION)):
-            back = estimate_from_msg(msg, tiling, 2, decoder)
+        for decoder in (cached, tiny, SetDecoder(REGION, tiling)):
+            stream = EstimateStream(EstimatorParams(region=REGION), 2, tiling=tiling)
+            stream.decoder = decoder
+            back, whole = stream.receive(1, msg)
+            assert whole
             assert np.all(shapely.equals_exact(back.unexplored.pieces, sets.pieces, 0.0))
             assert back.targets[3].equals_exact(target_sets[k], 0.0)
 

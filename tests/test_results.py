@@ -155,9 +155,7 @@ def glob_summaries(out):
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     from rclpy.serialization import deserialize_message
-    from uav_search_agent.ros.codec import SetDecoder
-    from uav_search_agent.estimation.estimate_delta import DeltaReceiver
-    from uav_search_agent.ros.messages import delta_from_msg
+    from uav_search_agent.estimation.stream import EstimateStream
     from uav_search_msgs.msg import SharedEstimate
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load, read_jsonl
@@ -183,11 +181,10 @@ def test_recording_of_a_multiprocess_mission_reads_back(tmp_path, storage):
     for _ in range(8):
         mission.step()
     held = mission.last_shared[3]
-    tiling = held.unexplored.tiling
-    mirror, decoder = DeltaReceiver(tiling, 8), SetDecoder(tiling.region)
+    stream = EstimateStream(mission.agents[3].params.estimator, 8)
     for _, _, _, raw in recording.read_messages(bag, {"/uav3/outbox/estimate"}):     # the deltas, in order
         m = deserialize_message(raw, SharedEstimate)
-        got, whole = mirror.receive(3, delta_from_msg(m, tiling, 8, decoder))
+        got, whole = stream.receive(3, m)
         if m.step == 7:
             break
     assert whole and m.step == 7

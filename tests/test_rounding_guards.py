@@ -28,6 +28,7 @@ from shapely.geometry import Point, Polygon, box
 from uav_search_agent.estimation.estimator import Estimate, EstimatorParams, SetMembershipEstimator
 from uav_search_agent.model.polygons import EMPTY, outer_simplify, vertex_count
 from uav_search_agent.model.tiles import TiledSets, Tiling
+from helpers import tiled
 
 REGION = (0.0, 0.0, 300.0, 300.0)
 TOL = 0.25
@@ -82,13 +83,13 @@ def test_tiled_sets_after_simplification_contain_the_exact_sets(seed):
     rng = np.random.default_rng(100 + seed)
     tiling = Tiling(REGION, 50.0)
     exact = [box(*REGION), random_set(rng)]
-    sets = TiledSets.from_sets(tiling, exact, max_vertices=24, tolerance=TOL)
+    sets = tiled(tiling, exact, max_vertices=24, tolerance=TOL)
     for _ in range(4):
         cut = [star(rng, rng.uniform(0, 300, 2), rng.uniform(10, 60), 200) for _ in exact]
         sets.subtract(cut)
         exact = [e.difference(c) for e, c in zip(exact, cut)]
     other = [random_set(rng), box(*REGION).difference(star(rng, (150, 150), 80, 300))]
-    sets.intersect(TiledSets.from_sets(tiling, other, max_vertices=24, tolerance=TOL))
+    sets.intersect(tiled(tiling, other, max_vertices=24, tolerance=TOL))
     exact = [e.intersection(o) for e, o in zip(exact, other)]
     grown = 0.0
     for l, e in enumerate(exact):
@@ -119,8 +120,8 @@ def test_a_simplified_target_set_at_the_border_stays_in_the_region_and_is_accept
     """A 400-vertex set on the corner of X_T, simplified: grown by up to 2 t it would stick
     out of X_T, and every receiver rejects a set outside the region (the whole estimate
     with it). Clipped to X_T it stays sound: every true target lies in X_T."""
-    from uav_search_agent.ros.codec import SetDecoder
-    from uav_search_agent.ros.messages import estimate_from_msg, estimate_msg
+    from uav_search_agent.estimation.stream import EstimateStream
+    from uav_search_agent.ros.messages import estimate_msg
     xs = np.linspace(0, 8, 401)
     saw = Polygon([(0, 0), (8, 0)] + [(x, 5.0 + 0.05 * (k % 2)) for k, x in enumerate(xs)][::-1])
     est = SetMembershipEstimator(8)
@@ -129,7 +130,8 @@ def test_a_simplified_target_set_at_the_border_stays_in_the_region_and_is_accept
     got = est.targets[3]
     assert got.covers(saw) and vertex_count(got) < vertex_count(saw)
     assert box(*REGION).covers(got)
-    back = estimate_from_msg(estimate_msg(1, 0, est.snapshot()), est.tiling, 8, SetDecoder(REGION, est.tiling))
+    back, whole = EstimateStream(est.params, 8).receive(1, estimate_msg(1, 0, est.snapshot()))
+    assert whole
     assert back.targets[3].equals_exact(got, 0.0)
 
 
@@ -156,7 +158,7 @@ def test_update_of_a_known_target_keeps_a_superset_when_the_measurement_only_tou
 
 def test_update_of_a_new_target_keeps_the_measurement_when_xbar_only_touches_it():
     est = SetMembershipEstimator(8)
-    est.unexplored.pieces[:] = TiledSets.from_sets(est.tiling, [box(25, 15, 30, 25)] * 8).pieces
+    est.unexplored.pieces[:] = tiled(est.tiling, [box(25, 15, 30, 25)] * 8).pieces
     # [y] = [15, 25]^2 meets Xbar_i = [25, 30] x [15, 25] on the segment x = 25
     est.update(box(*REGION), [EMPTY] * 8, {5: (20.0, 20.0)})
     assert est.targets[5].covers(Point(25, 20))

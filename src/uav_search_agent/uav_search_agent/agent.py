@@ -8,11 +8,13 @@ from dataclasses import dataclass, field
 from uav_search_agent.model.cones import paper_cones
 from uav_search_agent.planning.cover import CoverParams, CoverPlanner
 from uav_search_agent.model.dynamics import DynamicsParams
-from uav_search_agent.estimation.estimate_delta import DeltaReceiver, DeltaSender, PieceDigests, SharingParams
+from uav_search_agent.estimation.estimate_delta import DeltaSender, PieceDigests, SharingParams
 from uav_search_agent.estimation.estimator import EstimatorParams, SetMembershipEstimator
+from uav_search_agent.estimation.stream import EstimateStream
 from uav_search_agent.planning.lawnmower import LawnmowerParams, LawnmowerPlanner
 from uav_search_agent.planning.mpc import MpcParams, SmMpcPlanner
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.protocol.message_bounds import MessageBounds
 
 PLANNERS = ("mpc", "lawnmower", "cover")
 
@@ -42,8 +44,9 @@ class AgentParams:
 
 
 class Agent:
-    def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None):
-        """fleet: all UAV ids (the lawnmower and the cover planner split the work among them)."""
+    def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None, bounds=MessageBounds()):
+        """fleet: all UAV ids (the lawnmower and the cover planner split the work among them);
+        bounds: what the estimates it hears are held to."""
         self.uav_id = uav_id
         self.params = params.validate()
         self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
@@ -62,8 +65,7 @@ class Agent:
         self.state = None
         digests = PieceDigests()
         self.sender = DeltaSender(params.sharing, digests)
-        self.receiver = DeltaReceiver(self.estimator.tiling, self.cone_count, params.estimator.max_vertices,
-                                      params.estimator.simplify_tolerance, digests)
+        self.stream = EstimateStream(params.estimator, self.cone_count, bounds, self.estimator.tiling, digests)
 
     @property
     def cone_count(self):
@@ -84,7 +86,7 @@ class Agent:
 
     def receive(self, sender, delta):
         """The estimate to fuse of a neighbour's EstimateDelta (its whole state, or over a gap the pieces sent)."""
-        return self.receiver.receive(sender, delta)[0]
+        return self.stream.apply(sender, delta)[0]
 
     def fuse(self, estimate):
         self.estimator.fuse(estimate)

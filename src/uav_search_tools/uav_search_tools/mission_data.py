@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from uav_search_agent.model.polygons import from_wkb
+from uav_search_agent.protocol.wire import decode
 
 
 @dataclass
@@ -73,8 +73,8 @@ def load_results(path):
     if os.path.exists(sets_file):
         for row in read_jsonl(sets_file):
             sets[int(row["step"])] = {int(i): {
-                "targets": {int(j): from_wkb(bytes.fromhex(h)) for j, h in u["targets"].items()},
-                "unexplored": [from_wkb(bytes.fromhex(h)) for h in u["unexplored"]]}
+                "targets": {int(j): decode(bytes.fromhex(h)) for j, h in u["targets"].items()},
+                "unexplored": [decode(bytes.fromhex(h)) for h in u["unexplored"]]}
                 for i, u in row["uavs"].items()}
     return MissionData(region=tuple(scenario.params.region), obstacles=np.asarray(scenario.obstacles, dtype=float),
                        targets=[(t.target_id, t.x, t.y) for t in scenario.targets], records=records, sets=sets,

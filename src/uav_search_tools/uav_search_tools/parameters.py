@@ -28,7 +28,6 @@ class WatchParams:
     fleet: tuple = (1, 2, 3, 4)
     rate: float = 2.0
     check_invariant: bool = True
-    tile_size: float = 50.0
     clear: bool = True
 
     def validate(self):
@@ -49,6 +48,5 @@ WATCH_DOCS = {
     "fleet": FLEET,
     "rate": Doc("refreshes per second (wall time)", "1/s", 0.01, 100.0),
     "check_invariant": Doc("decode the latest estimates and check them on the ground truth at each refresh", ""),
-    "tile_size": Doc("the agents' estimator.tile_size", "m", 1.0, 10000.0),
     "clear": Doc("redraw in place (ANSI); false appends one table per refresh", ""),
 }

@@ -17,7 +17,7 @@ from rclpy.serialization import deserialize_message
 from uav_search_agent.params_io import build
 from uav_search_agent.ros.main import run
 from uav_search_agent.ros.params import declare_all
-from uav_search_agent.ros.qos import monitor
+from uav_search_agent.ros.qos import latched, monitor
 from uav_search_msgs.msg import CommunicationGraph
 
 from . import recording
@@ -48,7 +48,8 @@ class RecorderNode(Node):
         for topic, msgtype in recording.mission_topics(self.fleet):
             self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
             self.create_subscription(message_class(msgtype), topic,
-                                     lambda raw, topic=topic: self.on_message(topic, raw), QOS, raw=True)
+                                     lambda raw, topic=topic: self.on_message(topic, raw),
+                                     latched() if topic == recording.MISSION_TOPIC[0] else QOS, raw=True)
         self.get_logger().info(f"recording {len(self.connections)} topics to {self.output} ({p.storage})")
 
     def on_message(self, topic, raw):

@@ -3,14 +3,15 @@ install needed; ``ros2 bag info`` and Foxglove read them).
 
 What a mission publishes, topic by topic, and how many messages a complete
 recording holds: every per-step topic one message per step; each UAV's inbox
-one message per neighbour per step (the communication graph says who).
+one message per neighbour per step (the communication graph says who); the
+world's latched mission state (MISSION_TOPIC: its UAV model gives the
+estimator parameters the estimates are decoded with) once or twice.
 """
 import glob
+import json
 import os
 
 import numpy as np
-
-from uav_search_agent.estimation.estimator import EstimatorParams
 
 
 WORLD_TOPICS = (("/clock", "rosgraph_msgs/msg/Clock"),
@@ -23,12 +24,13 @@ UAV_TOPICS = (("observation", "uav_search_msgs/msg/Observation"),
               ("outbox/plan", "uav_search_msgs/msg/PlannedInputs"),
               ("inbox/estimate", "uav_search_msgs/msg/SharedEstimate"),
               ("inbox/plan", "uav_search_msgs/msg/PlannedInputs"))
+MISSION_TOPIC = ("/world/mission", "uav_search_msgs/msg/MissionState")     # latched: subscribe with ros.qos.latched
 MARKER_TYPE = "visualization_msgs/msg/MarkerArray"
 
 
 def mission_topics(fleet, markers=True):
     """[(topic, type)] of a mission with UAVs ``fleet``."""
-    out = list(WORLD_TOPICS) + [(f"/uav{i}/{name}", t) for i in fleet for name, t in UAV_TOPICS]
+    out = list(WORLD_TOPICS) + [MISSION_TOPIC] + [(f"/uav{i}/{name}", t) for i in fleet for name, t in UAV_TOPICS]
     if markers:
         out += [("/world/markers", MARKER_TYPE)] + [(f"/uav{i}/markers", MARKER_TYPE) for i in fleet]
     return out
@@ -100,23 +102,23 @@ def topic_counts(path):
         return {c.topic: c.msgcount for c in reader.connections}
 
 
-def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size):
+def load_recording(path, sets_steps=None):
     """The fields of a MissionData (mission_data.load builds it) from a recording: region, obstacles and targets from the ground
     truth, metrics and tracks per step, and each UAV's shared estimate (decoded
     at the steps in ``sets_steps`` or where it is true if it is a function, at
     the last step for "last", or at every step for None) as its sets: each UAV's
-    deltas applied in order rebuild its whole state (``tile_size``: the agents'
-    estimator.tile_size); a step over a gap is left out."""
+    deltas applied in order to an estimate stream built with the recorded mission's
+    estimator parameters rebuild its whole state; a step over a gap is left out."""
     import shapely
-    from uav_search_agent.estimation.estimate_delta import DeltaReceiver
-    from uav_search_agent.ros.codec import MessageError, SetDecoder
-    from uav_search_agent.ros.messages import delta_from_msg
-    from uav_search_agent.model.tiles import Tiling
+    from uav_search_agent.estimation.stream import EstimateStream, estimator_of_model
+    from uav_search_agent.protocol.wire import MessageError
     from uav_search_world.ros_messages import metrics_from_msg
     store = typestore()
-    truth, metrics, estimates = {}, {}, {}
+    truth, metrics, estimates, mission = {}, {}, {}, None
     for topic, msgtype, _, raw in read_messages(path):
-        if topic == "/world/ground_truth":
+        if topic == MISSION_TOPIC[0] and mission is None:
+            mission = store.deserialize_cdr(raw, msgtype)
+        elif topic == "/world/ground_truth":
             m = store.deserialize_cdr(raw, msgtype)
             truth[int(m.step)] = m
         elif topic == "/world/metrics":
@@ -126,10 +128,10 @@ def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size)
             estimates.setdefault(int(topic.split("/")[1][3:]), []).append(raw)
     if not truth:
         raise ValueError(f"{path}: no /world/ground_truth messages, cannot draw the map")
+    if estimates and mission is None:
+        raise ValueError(f"{path}: no {MISSION_TOPIC[0]} message, cannot decode the estimates (estimator parameters)")
     first = truth[min(truth)]
     region = tuple(float(v) for v in first.region)
-    tiling = Tiling(region, tile_size)
-    decoder = SetDecoder(region, tiling)
     records, sets = [], {}
     for k in sorted(metrics):
         rec = metrics_from_msg(metrics[k])
@@ -141,15 +143,16 @@ def load_recording(path, sets_steps=None, tile_size=EstimatorParams().tile_size)
         sets_steps = {max(metrics)} if metrics else set()
     truth_ids = {int(t.target_id) for t in first.targets}
     detected_at = {}
-    mirrors = None
+    stream = None
     for i, raws in sorted(estimates.items()):
         for raw in raws:            # in the order published: each UAV's deltas rebuild its whole state
             m = store.deserialize_cdr(raw, "uav_search_msgs/msg/SharedEstimate")
             k = int(m.step)
             detected_at.setdefault(k, set()).update(int(t.target_id) for t in m.targets)
             try:
-                mirrors = mirrors or DeltaReceiver(tiling, len(m.unexplored_sets))
-                est, whole = mirrors.receive(i, delta_from_msg(m, tiling, len(m.unexplored_sets), decoder))
+                stream = stream or EstimateStream(estimator_of_model(json.loads(mission.uav_model)),
+                                                  len(m.unexplored_sets))
+                est, whole = stream.receive(i, m)
             except MessageError:
                 continue
             if whole and (sets_steps is None or (sets_steps(k) if callable(sets_steps) else k in sets_steps)):

@@ -2,30 +2,29 @@
 
 Per UAV: the step of its last shared estimate, the area left per cone
 (phi(Xbar_{i,l}), from the PolygonSet summaries of a full estimate, or of the
-whole state rebuilt from the deltas: estimate_delta), the targets it lists, its
+whole state rebuilt from the deltas: estimation/stream.py), the targets it lists, its
 neighbours (communication graph), whether it is certified (phi(Xbar_i) <= 0.1% of
 the region, truth.CERTIFY_FRACTION: "yes" when the sum of its per-cone areas is
 under that, "no" when one cone's area is over it, "?" between: the union is
 not in the summaries) and the invariant violations of that estimate against
 the ground truth; under the table, the world's Fig. 5 metrics and certificate.
 Parameters: ``fleet`` (UAV ids), ``rate`` (refreshes per second, wall time),
-``check_invariant`` (decode every estimate, rebuilding each UAV's whole state), ``tile_size``
-(the agents' estimator.tile_size), ``clear`` (redraw in place with ANSI codes).
+``check_invariant`` (decode every estimate, rebuilding each UAV's whole state with the
+estimator parameters of the world's MissionState), ``clear`` (redraw in place with ANSI codes).
 """
+import json
 import sys
 from types import SimpleNamespace
 
 from rclpy.node import Node
 
 from uav_search_agent.params_io import build
-from uav_search_agent.ros.codec import MessageError, SetDecoder
+from uav_search_agent.estimation.stream import EstimateStream, estimator_of_model
+from uav_search_agent.protocol.wire import MessageError
 from uav_search_agent.ros.main import run
-from uav_search_agent.estimation.estimate_delta import DeltaReceiver
-from uav_search_agent.ros.messages import delta_from_msg
 from uav_search_agent.ros.params import declare_all
-from uav_search_agent.ros.qos import monitor
-from uav_search_agent.model.tiles import Tiling
-from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, SharedEstimate
+from uav_search_agent.ros.qos import latched, monitor
+from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, MissionState, SharedEstimate
 from uav_search_world.truth import CERTIFY_FRACTION, invariant_violations
 
 from .parameters import WATCH_DOCS, WatchParams
@@ -66,14 +65,15 @@ class WatchNode(Node):
         self.p = p = build(WatchParams(), declare_all(self, WatchParams(), WATCH_DOCS))
         self.fleet = list(p.fleet)
         self.latest, self.neighbours, self.truth, self.metrics = {}, {}, None, None
-        self.decoder = self.tiling = self.mirrors = None
+        self.estimator = self.stream = None     # the mission's EstimatorParams, once its MissionState is heard
         self.whole = {}                 # UAV -> its whole Estimate at its latest step, or None (a gap)
-        self.early = []                 # (UAV, estimate) heard before the ground truth gave the region
+        self.early = []                 # (UAV, estimate) heard before the mission state
         for i in self.fleet:
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
                                      lambda m, i=i: self.on_estimate(i, m), QOS)
         self.create_subscription(CommunicationGraph, "/world/communication_graph", self.on_graph, QOS)
         self.create_subscription(GroundTruth, "/world/ground_truth", self.on_truth, QOS)
+        self.create_subscription(MissionState, "/world/mission", self.on_mission, latched())
         self.create_subscription(MissionMetrics, "/world/metrics", lambda m: setattr(self, "metrics", m), QOS)
         self.timer = self.create_timer(1.0 / p.rate, self.refresh)
 
@@ -84,13 +84,18 @@ class WatchNode(Node):
             nb.setdefault(b, []).append(a)
         self.neighbours = {i: sorted(v) for i, v in nb.items()}
 
+    def on_mission(self, m):
+        if self.estimator is not None:
+            return
+        try:
+            self.estimator = estimator_of_model(json.loads(m.uav_model))
+        except ValueError as exc:
+            return self.get_logger().warning(f"mission state without a usable UAV model: {exc}")
+        early, self.early = self.early, []
+        for uav, msg in early:              # estimates heard before the estimator parameters were known
+            self.on_estimate(uav, msg)
+
     def on_truth(self, m):
-        if self.tiling is None:
-            region = tuple(float(v) for v in m.region)
-            self.tiling, self.decoder = Tiling(region, self.p.tile_size), SetDecoder(region)
-            early, self.early = self.early, []
-            for uav, msg in early:          # estimates heard before the region was known
-                self.on_estimate(uav, msg)
         self.truth = [SimpleNamespace(target_id=int(t.target_id), x=t.position.x, y=t.position.y,
                                       detectable_cones=list(t.detectable_cones)) for t in m.targets]
 
@@ -100,18 +105,16 @@ class WatchNode(Node):
         self.latest[uav] = m
         if not self.p.check_invariant:
             return
-        if self.tiling is None:
+        if self.estimator is None:
             self.early = self.early[-100:] + [(uav, m)]
             return
-        if self.mirrors is None:
-            self.mirrors = DeltaReceiver(self.tiling, len(m.unexplored_sets))
+        self.stream = self.stream or EstimateStream(self.estimator, len(m.unexplored_sets))
         try:
-            delta = delta_from_msg(m, self.tiling, len(m.unexplored_sets), self.decoder)
+            est, complete = self.stream.receive(uav, m)
         except MessageError as exc:
             self.get_logger().warning(f"UAV {uav}: estimate not decodable: {exc}")
             self.whole[uav] = None
             return
-        est, complete = self.mirrors.receive(uav, delta)
         self.whole[uav] = est if complete else None
 
     def violations(self, uav):
@@ -130,9 +133,9 @@ class WatchNode(Node):
 
     def certified(self, areas):
         """"yes", "no" or "?" from the per-cone areas (see the module docstring)."""
-        if self.tiling is None or not areas:
+        if self.estimator is None or not areas:
             return "?"
-        x0, y0, x1, y1 = self.tiling.region
+        x0, y0, x1, y1 = self.estimator.region
         limit = CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
         return "yes" if sum(areas) <= limit else "no" if max(areas) > limit else "?"
 

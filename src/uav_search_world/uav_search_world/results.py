@@ -13,7 +13,7 @@ Nothing measured is lost: whatever stops a mission, what it had is on disk.
 import json
 import os
 
-from uav_search_agent.model.polygons import to_wkb
+from uav_search_agent.protocol.wire import encode
 
 STATUSES = ("completed", "interrupted", "aborted")
 
@@ -21,8 +21,8 @@ STATUSES = ("completed", "interrupted", "aborted")
 def sets_row(step, estimates):
     """{uav id: estimate (targets, unexplored)} as one sets.jsonl row."""
     return {"step": int(step), "uavs": {str(i): {
-        "targets": {str(j): to_wkb(x).hex() for j, x in sorted(e.targets.items())},
-        "unexplored": [to_wkb(e.unexplored.set_of(l)).hex() for l in range(len(e.unexplored))]}
+        "targets": {str(j): encode(x).hex() for j, x in sorted(e.targets.items())},
+        "unexplored": [encode(e.unexplored.set_of(l)).hex() for l in range(len(e.unexplored))]}
         for i, e in sorted(estimates.items())}}
 
 

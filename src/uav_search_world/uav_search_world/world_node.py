@@ -41,6 +41,7 @@ from .mission_stats import MissionStats
 from .parameters import DOCS, WorldNodeParams, mission_world
 from .relay import Relay, receivers
 from .results import ResultsWriter, outcome
+from .ros_metrics_child import MetricsSetup
 from .ros_markers import world_markers
 from .ros_messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
 from .scenario import ScenarioParams
@@ -66,8 +67,8 @@ class WorldNode(Node):
         self.stats = MissionStats()
         self.rejections = RejectionLog(self.get_logger().warning)
         est = self.model.estimator
-        self.metrics_child = Child("uav_search_world.ros_metrics_child", (
-            self.scenario, self.period, est, len(ConeGeometry().cones)))
+        self.metrics_child = Child("uav_search_world.ros_metrics_child", MetricsSetup(
+            self.scenario, self.period, est, len(ConeGeometry().cones), self.bounds))
         self.metrics = MetricsWorker(self.steps, self.writer, self.metrics_child.call, self._publish_metrics,
                                      lambda i, reason: self.reject("estimate", f"UAV {i}: {reason}"),
                                      self.p.sets_steps)

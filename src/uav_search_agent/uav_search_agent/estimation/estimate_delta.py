@@ -26,8 +26,7 @@ import hashlib
 import numpy as np
 import shapely
 
-from uav_search_agent.estimation.estimator import Estimate
-from uav_search_agent.model.tiles import TiledSets
+from uav_search_agent.protocol import wire
 
 DIGEST_BYTES = 16
 
@@ -87,20 +86,12 @@ class PieceDigests:
         if missing:
             new = {i: g for i, g in zip(ids, flat) if i in missing}
             geoms = np.array(list(new.values()), dtype=object)
-            wkbs = shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso")
+            wkbs = wire.encode_each(geoms)
             wkbs[shapely.is_empty(geoms)] = b""        # every empty set is one set, whatever its type
             for (i, g), b in zip(new.items(), wkbs):
                 self._digest[i] = hashlib.blake2b(b, digest_size=DIGEST_BYTES).digest()
                 self._size[i], self._alive[i] = len(b), g
         return hashlib.blake2b(b"".join(map(self._digest.__getitem__, ids)), digest_size=DIGEST_BYTES).digest()
-
-
-def wkb_bytes(geoms):
-    """Bytes of the ISO WKB of ``geoms`` (what the sets of a message weigh)."""
-    geoms = np.array(list(geoms), dtype=object)
-    if not len(geoms):
-        return 0
-    return int(sum(map(len, shapely.to_wkb(geoms, output_dimension=2, byte_order=1, flavor="iso"))))
 
 
 def full_delta(step, estimate, digests=None):
@@ -137,7 +128,7 @@ class DeltaSender:
             index = np.flatnonzero(self._changed_at.ravel() > base)
         delta = EstimateDelta(step=int(step), targets=dict(estimate.targets), base=base, index=index,
                               pieces=pieces.ravel()[index], digest=self.digests.state(pieces), shape=pieces.shape)
-        self.last_bytes = self.digests.wkb_bytes(delta.pieces) + wkb_bytes(delta.targets.values())
+        self.last_bytes = self.digests.wkb_bytes(delta.pieces) + wire.wkb_bytes(delta.targets.values())
         return delta
 
     @property
@@ -168,57 +159,3 @@ class DeltaSender:
             moved[moved] = ~shapely.equals_exact(pieces[moved], self._last[moved], 0.0)
             self._changed_at[moved] = step
         self._last, self._last_ids = pieces.copy(), ids
-
-
-class DeltaReceiver:
-    """A receiver's mirrors, one per sender: (step, pieces) of the sender's
-    state at that step, or absent (never heard, or a gap since)."""
-
-    def __init__(self, tiling, cone_count, max_vertices=250, tolerance=0.25, digests=None):
-        self.tiling, self.cone_count = tiling, cone_count
-        self.max_vertices, self.tolerance = max_vertices, tolerance
-        self.digests = digests or PieceDigests()
-        self.mirrors = {}
-        self.gaps = 0                   # deltas that could not be applied (fused partially)
-
-    def receive(self, sender, delta):
-        """(Estimate to fuse, complete): the sender's whole state at delta.step if
-        the mirror covers the base, else the pieces sent with whole tiles elsewhere."""
-        mirror = self.mirrors.get(sender)
-        if mirror is not None and delta.step <= mirror[0]:
-            return self._partial(delta), False           # late or repeated: its own pieces are still valid
-        if delta.full:
-            pieces = self._shape(delta.pieces)
-        elif mirror is not None and mirror[0] >= delta.base:
-            pieces = mirror[1].copy()
-            pieces.flat[delta.index] = delta.pieces
-        else:
-            return self._gap(sender, delta)
-        if self.digests.state(pieces) != delta.digest:
-            return self._gap(sender, delta)
-        self.mirrors[sender] = (delta.step, pieces)
-        return self._estimate(delta.targets, pieces.copy()), True
-
-    def _gap(self, sender, delta):
-        self.mirrors.pop(sender, None)
-        self.gaps += 1
-        return self._partial(delta), False
-
-    def _partial(self, delta):
-        pieces = np.tile(self.tiling.boxes, (self.cone_count, 1))
-        pieces.flat[delta.index] = delta.pieces
-        return self._estimate(delta.targets, pieces)
-
-    def _shape(self, flat):
-        out = np.empty((self.cone_count, len(self.tiling)), dtype=object)
-        out.flat[:] = flat
-        return out
-
-    def _estimate(self, targets, pieces):
-        return Estimate(targets=dict(targets), unexplored=TiledSets(self.tiling, pieces, self.max_vertices,
-                                                                    self.tolerance))
-
-    def complete(self, sender, step):
-        """Does this receiver hold the sender's whole state at ``step``?"""
-        mirror = self.mirrors.get(sender)
-        return mirror is not None and mirror[0] == step

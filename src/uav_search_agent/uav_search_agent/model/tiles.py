@@ -12,11 +12,16 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, members, outer_simplify, polygonal, vertex_count
+from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, outer_simplify, polygonal, vertex_count
 
 
 class Tiling:
-    """A grid of square tiles of side ``size`` over ``region`` = (x0, y0, x1, y1)."""
+    """A grid of square tiles of side ``size`` over ``region`` = (x0, y0, x1, y1).
+
+    ``intersections`` remembers the fused pieces of the TiledSets on this tiling
+    (TiledSets._intersections), at most INTERSECTIONS_LIMIT, then starts afresh."""
+
+    INTERSECTIONS_LIMIT = 4096
 
     def __init__(self, region, size):
         x0, y0, x1, y1 = (float(v) for v in region)
@@ -29,6 +34,7 @@ class Tiling:
         by0 = y0 + iy.ravel() * size
         self.bounds = np.column_stack([bx0, by0, np.minimum(bx0 + size, x1), np.minimum(by0 + size, y1)])
         self.boxes = shapely.normalize(shapely.box(*self.bounds.T))
+        self.intersections = {}         # (tile, vertex cap, tolerance, WKB mine, WKB theirs) -> tidied piece
 
     def __eq__(self, other):
         return isinstance(other, Tiling) and self.region == other.region and self.size == other.size
@@ -47,10 +53,6 @@ class Tiling:
         bx0, by0, bx1, by1 = bounds
         b = self.bounds
         return np.flatnonzero((b[:, 0] <= bx1) & (b[:, 2] >= bx0) & (b[:, 1] <= by1) & (b[:, 3] >= by0))
-
-
-_INTERSECTIONS = {}            # (tile, vertex cap, tolerance, WKB mine, WKB theirs) -> tidied piece
-_INTERSECTIONS_LIMIT = 4096
 
 
 class TiledSets:
@@ -111,19 +113,20 @@ class TiledSets:
 
     def _intersections(self, cols, mine, theirs):
         """The tidied mine[k] cap theirs[k] (pieces of tile cols[k]), each computed once
-        per process for its exact operands (WKB, in order): in a fleet the same
-        pair comes up once per neighbour holding it, and the result depends on
-        nothing else, so a remembered piece is bit for bit the one computed."""
+        per tiling for its exact operands (WKB, in order): the same pair comes up
+        once per neighbour holding it, and the result depends on nothing else, so
+        a remembered piece is bit for bit the one computed."""
+        memo = self.tiling.intersections
         keys = [(int(c), self.max_vertices, self.tolerance, a, b)
                 for c, a, b in zip(cols, shapely.to_wkb(mine), shapely.to_wkb(theirs))]
         out = np.empty(len(keys), dtype=object)
-        out[:] = [_INTERSECTIONS.get(key) for key in keys]
+        out[:] = [memo.get(key) for key in keys]
         todo = np.array([k for k, g in enumerate(out) if g is None], dtype=int)
         if len(todo):
             out[todo] = self._tidy(shapely.intersection(mine[todo], theirs[todo]), cols[todo])
-            if len(_INTERSECTIONS) + len(todo) > _INTERSECTIONS_LIMIT:
-                _INTERSECTIONS.clear()
-            _INTERSECTIONS.update((keys[k], out[k]) for k in todo)
+            if len(memo) + len(todo) > self.tiling.INTERSECTIONS_LIMIT:
+                memo.clear()
+            memo.update((keys[k], out[k]) for k in todo)
         return out
 
     def _store(self, rows, cols, results):
@@ -215,11 +218,6 @@ class TiledSets:
 
     def vertex_count(self, l):
         return vertex_count(self.set_of(l))
-
-    @classmethod
-    def from_sets(cls, tiling, sets, **kw):
-        """Tile polygonal sets, one per l (see from_members)."""
-        return cls.from_members(tiling, [members(g) for g in sets], **kw)
 
     @classmethod
     def from_members(cls, tiling, sets, homes=None, normalized=False, **kw):

@@ -45,10 +45,10 @@ from uav_search_agent.percentiles import figures_ms
 from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams, model_mismatch, uav_model
 from uav_search_agent.params_io import build
 from uav_search_agent.protocol.rejections import RejectionLog
-from uav_search_agent.ros.codec import MessageError, SetDecoder, SetEncoder
+from uav_search_agent.ros.codec import MessageError, SetEncoder
 from uav_search_agent.ros.main import run
 from uav_search_agent.ros.markers import estimate_markers
-from uav_search_agent.ros.messages import (Limits, control_msg, delta_from_msg, detections_from_msg, estimate_msg,
+from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_msg, estimate_msg,
                            estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg, step_of)
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import STEP, latched
@@ -66,10 +66,9 @@ class AgentNode(Node):
         self.uav_id = uav_id = p.uav_id
         self.signer, self.verifier = load_signer(p.keystore, uav_id), load_verifier(p.keystore)
         self.wait_timeout = p.wait_timeout
-        self.agent = Agent(uav_id, params, fleet=list(p.fleet))
+        self.agent = Agent(uav_id, params, fleet=list(p.fleet), bounds=self.bounds)
         self.limits = Limits(self.bounds, params.dynamics, params.seeker, params.estimator.region)
         self.model = uav_model(params)
-        self.decoder = SetDecoder(params.estimator.region, self.agent.estimator.tiling)
         self.encoder = SetEncoder()
         self.rejections = RejectionLog(self.get_logger().warning)
         self.union_cache = {}
@@ -209,9 +208,7 @@ class AgentNode(Node):
         try:
             sender, step = int(msg.sender_id), int(msg.step)
             self._check_sender("estimate", sender, step)
-            delta = delta_from_msg(msg, self.agent.estimator.tiling, self.agent.cone_count, self.decoder,
-                                   self.agent.params.estimator.max_vertices,
-                                   self.agent.params.estimator.simplify_tolerance, self.bounds)
+            delta = self.agent.stream.decode(msg)
         except MessageError as exc:
             return self.reject("estimate", str(exc), int(msg.sender_id))
         est = self.agent.receive(sender, delta)        # the sender's whole state, or over a gap the pieces sent
@@ -294,7 +291,7 @@ class AgentNode(Node):
     # --- the end ---------------------------------------------------------------------
     def stats(self):
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
-                "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.receiver.gaps,
+                "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.stream.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
                 "rejections": self.rejections.summary(), "usage": process_usage()}
 

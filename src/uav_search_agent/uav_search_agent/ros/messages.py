@@ -1,5 +1,6 @@
 """Conversions between uav_search_msgs and the ROS-free model types of one UAV:
-states, plans, controls, detections and the atomic estimate.
+states, plans, controls, detections and the atomic estimate (decoded by
+estimation/stream.EstimateStream, which reads the message's fields).
 
 Decoders validate: they raise MessageError with a reason a node can log, and
 never return a partial object.
@@ -7,22 +8,16 @@ never return a partial object.
 import math
 
 import numpy as np
-import shapely
 
 from uav_search_msgs.msg import (ControlCommand, EstimateSummary, PlannedInputs, SharedEstimate, TargetEstimate,
                                  UavState as UavStateMsg)
 
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.estimation.estimate_delta import DIGEST_BYTES, EstimateDelta, full_delta
-from uav_search_agent.estimation.estimator import Estimate
-from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_base_step, check_digest, check_input, check_inputs,
-                             check_piece_index, check_state, check_step, check_target_ids)
+from uav_search_agent.estimation.estimate_delta import EstimateDelta, full_delta
+from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_input, check_inputs, check_state,
+                                                      check_step, check_target_ids)
 from uav_search_agent.model.polygons import EMPTY, plain, summary, summary_of
 from uav_search_agent.ros.codec import MessageError, polygon_set_msg, tiled_set_msg
-from uav_search_agent.model.tiles import TiledSets
-
-MAX_TARGETS = 256          # a hard cap where no bounds are given (the world's metrics)
-
 
 def _finite(*values):
     return all(math.isfinite(float(v)) for v in values)
@@ -149,75 +144,6 @@ def _sent_rows(delta):
     rows = np.full(delta.shape, EMPTY, dtype=object)
     rows.flat[delta.index] = delta.pieces
     return rows
-
-
-def delta_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25, bounds=None):
-    """Decode a whole SharedEstimate (full or delta) as an EstimateDelta, or raise: never a partial one."""
-    targets = _targets_from_msg(m, decoder, bounds)
-    if len(m.unexplored_sets) != cone_count:
-        raise MessageError(f"estimate rejected: {len(m.unexplored_sets)} unexplored sets, expected {cone_count}")
-    digest = _bounded(check_digest, bytes(m.state_digest), DIGEST_BYTES)
-    step, size = int(m.step), cone_count * len(tiling)
-    if m.full:
-        if m.base_step != step or len(m.pieces):
-            raise MessageError("estimate rejected: a full estimate with a base step or a piece list")
-        tiled = [decoder.tiled_members(p) for p in m.unexplored_sets]
-        same_tiling = decoder.tiling == tiling
-        unexplored = TiledSets.from_members(tiling, [parts for parts, _ in tiled],
-                                            homes=[h for _, h in tiled] if same_tiling else None, normalized=True,
-                                            max_vertices=max_vertices, tolerance=tolerance)
-        return EstimateDelta(step, targets, None, np.arange(size), unexplored.pieces.ravel().copy(), digest,
-                             unexplored.pieces.shape)
-    base = _bounded(check_base_step, m.base_step, step)
-    index = _bounded(check_piece_index, list(m.pieces), size)
-    pieces = _delta_pieces(m, tiling, decoder, index)
-    return EstimateDelta(step, targets, base, index, pieces, digest, (cone_count, len(tiling)))
-
-
-def _delta_pieces(m, tiling, decoder, index):
-    """The pieces at the listed flat indices: each member of unexplored_sets[l] must lie
-    in one listed tile of cone l, at most one per tile; listed tiles without one are empty."""
-    tiles = len(tiling)
-    pieces = np.full(len(index), EMPTY, dtype=object)
-    where = {int(i): k for k, i in enumerate(index)}
-    for l, p in enumerate(m.unexplored_sets):
-        parts, homes = decoder.tiled_members(p)
-        if homes is None or decoder.tiling != tiling:
-            homes = tiling.homes(shapely.bounds(parts)) if len(parts) else np.empty(0, dtype=np.int64)
-        for g, t in zip(parts, homes):
-            k = where.get(l * tiles + int(t)) if t >= 0 else None
-            if k is None:
-                raise MessageError(f"estimate rejected: a piece of cone {l + 1} outside the tiles listed for it")
-            if pieces[k] is not EMPTY:
-                raise MessageError(f"estimate rejected: two pieces of cone {l + 1} in tile {int(t)}")
-            pieces[k] = g
-    return pieces
-
-
-def _targets_from_msg(m, decoder, bounds):
-    if bounds is not None:
-        _bounded(check_target_ids, [t.target_id for t in m.targets], bounds)
-    if len(m.targets) > MAX_TARGETS:
-        raise MessageError(f"estimate rejected: {len(m.targets)} targets exceed {MAX_TARGETS}")
-    targets = {}
-    for t in m.targets:
-        if int(t.target_id) in targets:
-            raise MessageError(f"estimate rejected: target {t.target_id} listed twice")
-        geom = decoder.geometry(t.set)
-        if geom.is_empty:
-            raise MessageError(f"estimate rejected: target {t.target_id} has an empty set")
-        targets[int(t.target_id)] = geom
-    return targets
-
-
-def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25, bounds=None):
-    """Decode a whole, full SharedEstimate as an Estimate or raise (a delta needs
-    the receiver's mirror: delta_from_msg and estimate_delta.DeltaReceiver)."""
-    if not m.full:
-        raise MessageError("estimate rejected: a delta estimate where a full one is needed")
-    delta = delta_from_msg(m, tiling, cone_count, decoder, max_vertices, tolerance, bounds)
-    pieces = delta.pieces.reshape(cone_count, len(tiling))
-    return Estimate(targets=delta.targets, unexplored=TiledSets(tiling, pieces, max_vertices, tolerance))
 
 
 # --- the readable summary -------------------------------------------------------------
