@@ -1,36 +1,20 @@
-"""The speed caches give exactly what they stand for: a remembered dynamics step,
-a remembered fused piece and the MPC's skipped raster all equal the computation."""
+"""The speed caches give exactly what they stand for: a remembered fused piece
+and the MPC's skipped raster equal the computation."""
 import math
-import struct
 
 import numpy as np
 import shapely
 
-from uav_search_agent.model import dynamics
-from uav_search_agent.model import tiles
-from uav_search_agent.model.dynamics import DynamicsParams, UavState
+from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.estimation.estimator import SetMembershipEstimator
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from test_mpc import planner_with
 
 
-def test_remembered_step_is_the_computed_one_bit_for_bit():
-    """Signed zeros are different keys; every returned state equals a fresh computation."""
-    p, rng = DynamicsParams(), np.random.default_rng(5)
-    states = [UavState(*rng.uniform(0, 300, 2), 100.0, 0.0, h, r, 0.0)
-              for h in (0.0, -0.0, 1.0) for r in (0.0, -0.0, 0.2)]
-    for s in states * 2:
-        for u in (-0.15, 0.0, -0.0, 0.1):
-            assert bits(dynamics.step(s, u, p)) == bits(dynamics._step(s, u, p))
-
-
-def bits(state):
-    return struct.pack("<7d", *vars(state).values())
-
-
 def test_fused_pieces_equal_the_computed_intersections():
     """Two UAVs that saw different ground: fusing (twice, the second time from the
-    remembered pieces) gives exactly the tidied pairwise intersections."""
+    pieces its tiling remembers) gives exactly the pairwise intersections, computed
+    here with plain shapely (no piece is over the vertex cap, so none is simplified)."""
     geometry, seeker = ConeGeometry(), SeekerParams()
     a, b = SetMembershipEstimator(8), SetMembershipEstimator(8)
     a.update(*geometry.cone_footprints(UavState(80.0, 120.0, heading=0.3), seeker), {})
@@ -38,13 +22,26 @@ def test_fused_pieces_equal_the_computed_intersections():
     mine, theirs = a.unexplored.pieces.copy(), b.unexplored.pieces
     rows, cols = np.nonzero(~shapely.equals_exact(mine, theirs, 0.0))
     assert len(rows) > 10
-    expected = a.unexplored._tidy(shapely.intersection(mine[rows, cols], theirs[rows, cols]), cols)
+    expected = [plain_intersection(p, q) for p, q in zip(mine[rows, cols], theirs[rows, cols])]
+    assert max(shapely.get_num_coordinates(expected)) <= a.params.max_vertices
+    remembered, sizes = a.tiling.intersections, []
     for _ in range(2):
         fused = a.unexplored.copy()
         fused.pieces[:] = mine
         fused.intersect(b.unexplored)
         assert list(shapely.to_wkb(fused.pieces[rows, cols])) == list(shapely.to_wkb(expected))
-        assert len(tiles._INTERSECTIONS) > 0
+        sizes.append(len(remembered))
+    assert 0 < sizes[0] <= len(rows) and sizes[1] == sizes[0]      # the second fusion computed nothing new
+    assert b.tiling.intersections == {}                 # the cache is the tiling's own, not the process's
+
+
+def plain_intersection(p, q):
+    """p cap q in shapely's normal form, points and lines of measure zero dropped."""
+    parts = [g for g in shapely.get_parts(shapely.get_parts(p.intersection(q)))
+             if g.geom_type == "Polygon" and not g.is_empty]
+    if not parts:
+        return shapely.Polygon()
+    return shapely.normalize(parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts))
 
 
 def test_candidates_skip_the_raster_only_when_nothing_is_in_reach():

@@ -169,3 +169,43 @@ def test_a_delta_message_round_trips_and_its_malformed_variants_are_rejected():
     twice = tiled_set_msg(np.array([flat[ne], flat[ne]], dtype=object))
     assert f"two pieces of cone {ne // 36 + 1}" in bad(lambda b: b.unexplored_sets.__setitem__(ne // 36, twice))
     assert "a full estimate with" in bad(lambda b: setattr(b, "full", True))
+
+
+def test_a_recording_with_another_tile_size_gives_the_sets_of_every_step(tmp_path):
+    """The recording reader decodes with the estimator parameters the mission recorded
+    (its MissionState), not a default: with 30 m tiles (the default is 50 m) every
+    UAV's deltas rebuild its whole state at every step, as it shared it."""
+    from rclpy.serialization import serialize_message
+    from uav_search_agent.parameters import uav_model
+    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_msgs.msg import MissionState
+    from uav_search_tools import recording
+    from uav_search_tools.mission_data import load
+    from uav_search_world.ros_messages import metrics_msg, mission_state_msg, truth_msg
+    agent = AgentParams(estimator=EstimatorParams(tile_size=30.0))
+    m = Mission(paper_scenario(2), MissionParams(duration=3.0, agent=agent))
+    ids, params = sorted(m.agents), m.agents[1].params
+    assert params.estimator.tile_size != EstimatorParams().tile_size
+    store, bag = recording.typestore(), str(tmp_path / "bag")
+    writer = recording.open_writer(bag)
+    conns = {t: writer.add_connection(t, ty, typestore=store) for t, ty in recording.mission_topics(ids, markers=False)}
+
+    def write(topic, msg, k):
+        writer.write(conns[topic], k, bytes(serialize_message(msg)))
+
+    write("/world/mission", mission_state_msg(MissionState.RUNNING, "running", 0, m.steps, ids, params.estimator.region,
+                                              uav_model(params), "test", "lockstep", m.period), 0)
+    senders, unions = {i: DeltaSender(SharingParams(full_every=4)) for i in ids}, {}
+    for k in range(m.steps):
+        write("/world/ground_truth", truth_msg(k, m.scenario, dict(m.world.states)), k)
+        write("/world/metrics", metrics_msg(m.step()), k)
+        for i in ids:
+            delta = senders[i].share(k, m.last_shared[i], [n for n in ids if n != i])
+            assert k % 4 == 0 or not delta.full
+            write(f"/uav{i}/outbox/estimate", estimate_msg(i, k, delta), k)
+            unions[k, i] = [shapely.union_all(row) for row in m.last_shared[i].unexplored.pieces]
+    writer.close()
+    data = load(bag)
+    assert sorted(data.sets) == list(range(m.steps)) and all(sorted(data.sets[k]) == ids for k in data.sets)
+    for (k, i), want in unions.items():
+        assert all(got.equals(w) for got, w in zip(data.sets[k][i]["unexplored"], want)), (k, i)

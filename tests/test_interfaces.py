@@ -141,8 +141,8 @@ def test_the_decoder_holds_sets_to_the_configured_bounds():
         if accepted:
             assert decoder.geometry(msg).area == pytest.approx(250.0)
             continue
-        with pytest.raises(MessageError, match="8 vertices exceed 7" if bounds.max_set_vertices == 7
-                           else f"payload of {size} bytes exceeds {size - 1}"):
+        with pytest.raises(MessageError, match="8 vertices exceed bounds.max_set_vertices 7" if bounds.max_set_vertices == 7
+                           else f"payload of {size} bytes exceeds bounds.max_message_bytes {size - 1}"):
             decoder.geometry(msg)
 
 
@@ -158,7 +158,7 @@ def test_an_estimate_over_the_configured_vertex_bound_is_rejected_by_the_stream(
     assert most > 4 and vertex_count(box(1, 1, 4, 4)) == 4
     est, whole = EstimateStream(EstimatorParams(), 8, MessageBounds(max_set_vertices=most)).receive(3, msg)
     assert whole and sorted(est.targets) == [9]
-    with pytest.raises(MessageError, match=f"{most} vertices exceed {most - 1}"):
+    with pytest.raises(MessageError, match=f"{most} vertices exceed bounds.max_set_vertices {most - 1}"):
         EstimateStream(EstimatorParams(), 8, MessageBounds(max_set_vertices=most - 1)).receive(3, msg)
 
 

@@ -187,11 +187,14 @@ def test_step_reasons():
 
 def test_sizes_and_vertex_counts():
     assert check_message_bytes(92 * 1024, B) == 92 * 1024
-    with pytest.raises(OutOfBounds, match="message size = 19300000 is outside"):
+    with pytest.raises(OutOfBounds, match="message of 19300000 bytes exceeds bounds.max_message_bytes 1048576"):
         check_message_bytes(19_300_000, B)
     assert check_vertex_count(250, B) == 250
-    with pytest.raises(OutOfBounds, match="vertex count = 20001"):
+    with pytest.raises(OutOfBounds, match="20001 vertices exceed bounds.max_set_vertices 20000"):
         check_vertex_count(20001, B)
+    assert check_vertex_count(20001, MessageBounds(max_set_vertices=30000)) == 20001    # the bound configured
+    with pytest.raises(OutOfBounds, match="vertex count must be an integer"):
+        check_vertex_count(1.5, B)
 
 
 @pytest.mark.parametrize("field, value", [("max_targets", 0), ("max_targets", 1.5), ("max_step", True),
@@ -205,3 +208,25 @@ def test_bad_bounds_are_rejected_with_their_name(field, value):
 
 def test_defaults_validate():
     assert MessageBounds().validate() == MessageBounds()
+
+
+def test_the_world_metrics_honour_a_max_targets_over_256():
+    """The metrics process decodes with the world's bounds: an estimate listing 300
+    targets is measured under bounds.max_targets = 300, and rejected with the
+    reason under 299 (no hard cap of its own)."""
+    from rclpy.serialization import serialize_message
+    from shapely.geometry import box
+    from uav_search_agent.estimation.estimator import Estimate, EstimatorParams, SetMembershipEstimator
+    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_tools.runner import paper_scenario
+    from uav_search_world.ros_metrics_child import MetricsSetup, make_handler
+    targets = {j: box(j % 290, 1, j % 290 + 2, 3) for j in range(1, 301)}
+    raw = serialize_message(estimate_msg(1, 0, Estimate(targets, SetMembershipEstimator(8).unexplored)))
+    state = UavState(150.0, 150.0, 100.0)
+    for max_targets in (300, 299):
+        setup = MetricsSetup(paper_scenario(1), 0.5, EstimatorParams(), 8, MessageBounds(max_targets=max_targets))
+        rec, _, rejected, unmeasured = make_handler(setup)((0, {1: raw}, {1: state}, False))
+        if max_targets == 300:
+            assert rejected == [] and unmeasured == [] and rec["step"] == 0
+        else:
+            assert rec is None and rejected == [(1, "rejected: 300 targets exceed 299")]

@@ -12,7 +12,6 @@ yaw-rate bound 0.3 rad/s gives a minimum turn radius V / r = 55 m.
 """
 from dataclasses import dataclass
 import math
-import struct
 
 
 @dataclass(frozen=True)
@@ -50,31 +49,8 @@ class DynamicsParams:
         return self
 
 
-_STATE_BITS = struct.Struct("<8d").pack     # a state and an input, bit for bit (0.0 and -0.0 differ)
-_MEMO_LIMIT = 50000
-_memo = {}                                   # DynamicsParams -> {bits of (x_k, u_k): x_{k+1}}
-
-
 def step(state, u, params):
-    """x_{k+1} = f(x_k, u_k), eq. (1)/(28). ``u`` is clipped to the input bound.
-
-    Remembered per bit pattern of (x_k, u_k): the planners of a fleet expand the
-    same states (the state reached, the neighbours' plans) again and again, and
-    states are immutable, so a remembered one is the very result."""
-    table = _memo.get(params)
-    if table is None:
-        table = _memo[params] = {}
-    key = _STATE_BITS(state.x, state.y, state.z, state.flight_path_angle, state.heading,
-                      state.yaw_rate, state.yaw_rate_derivative, float(u))
-    nxt = table.get(key)
-    if nxt is None:
-        if len(table) >= _MEMO_LIMIT:
-            table.clear()
-        nxt = table[key] = _step(state, u, params)
-    return nxt
-
-
-def _step(state, u, params):
+    """x_{k+1} = f(x_k, u_k), eq. (1)/(28). ``u`` is clipped to the input bound."""
     a = max(-params.input_bound, min(params.input_bound, float(u)))
     dt = params.period / params.substeps
     x, y, z = state.x, state.y, state.z

@@ -186,14 +186,19 @@ def check_step(step, bounds, now=None):
     return k
 
 
-def check_message_bytes(size, bounds):
-    """The serialized size of a message, bytes, at most max_message_bytes."""
-    return _count("message size", size, bounds.max_message_bytes)
+def check_message_bytes(size, bounds, what="message"):
+    """A size in bytes (a serialized message, or a payload in one), at most max_message_bytes."""
+    if not _count(f"{what} size", size, 2**63) <= bounds.max_message_bytes:
+        raise OutOfBounds(f"{what} of {size} bytes exceeds bounds.max_message_bytes {bounds.max_message_bytes}")
+    return int(size)
 
 
 def check_vertex_count(count, bounds):
-    """The vertex count of one PolygonSet, at most max_set_vertices."""
-    return _count("vertex count", count, bounds.max_set_vertices)
+    """The vertex count of one PolygonSet (all members and rings, closing points
+    excluded), at most max_set_vertices."""
+    if not _count("vertex count", count, 2**63) <= bounds.max_set_vertices:
+        raise OutOfBounds(f"{count} vertices exceed bounds.max_set_vertices {bounds.max_set_vertices}")
+    return int(count)
 
 
 def check_base_step(base, step):

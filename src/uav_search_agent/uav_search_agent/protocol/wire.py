@@ -14,7 +14,7 @@ import numpy as np
 import shapely
 
 from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, members, plain, summary_of, vertex_counts
-from uav_search_agent.protocol.message_bounds import MessageBounds
+from uav_search_agent.protocol.message_bounds import MessageBounds, OutOfBounds, check_message_bytes, check_vertex_count
 
 COLLECTION = 7                      # WKB type ids: Polygon 3, MultiPolygon 6, GeometryCollection 7
 
@@ -81,8 +81,7 @@ def member_payloads(data, bounds=MessageBounds()):
     data = bytes(data)
     if not data:
         return []
-    if len(data) > bounds.max_message_bytes:
-        raise PolygonSetError(f"payload of {len(data)} bytes exceeds {bounds.max_message_bytes}")
+    _bounded(check_message_bytes, len(data), bounds, "payload")
     kind, count, off = _header(data, 0)
     vertices = [0]
     if kind in POLYGONAL_TYPES:
@@ -98,9 +97,15 @@ def member_payloads(data, bounds=MessageBounds()):
         raise PolygonSetError(f"expected Polygon, MultiPolygon or a GeometryCollection of them, WKB type {kind}")
     if end != len(data):
         raise PolygonSetError(f"undecodable WKB: {len(data) - end} trailing bytes")
-    if vertices[0] > bounds.max_set_vertices:
-        raise PolygonSetError(f"{vertices[0]} vertices exceed {bounds.max_set_vertices}")
+    _bounded(check_vertex_count, vertices[0], bounds)
     return out
+
+
+def _bounded(check, *args):
+    try:
+        return check(*args)
+    except OutOfBounds as exc:
+        raise PolygonSetError(str(exc)) from None
 
 
 def _u32(data, off, little):
