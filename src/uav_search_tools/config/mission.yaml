@@ -97,5 +97,4 @@
     # The live monitor (`./uavs watch`); it also takes fleet.
     rate: 2.0
     check_invariant: true
-    tile_size: 50.0
     clear: true
