@@ -2,7 +2,9 @@
 import array
 import itertools
 import os
+import re
 import stat
+import time
 
 import numpy as np
 import pytest
@@ -190,7 +192,24 @@ def test_missing_keystore_is_a_keystore_error(tmp_path):
         load_verifier(str(tmp_path / "none"))
 
 
-def test_benchmark_prints_figures(capsys):
-    sign, verify = benchmark(payload_bytes=34 * 1024, repeats=3)
-    assert sign > 0 and verify > 0
-    assert "34816 B payload: sign" in capsys.readouterr().out
+def test_benchmark_prints_what_it_measured(capsys):
+    """The printed figures are the returned ones, and they time real work: the
+    mean cannot be below a tenth of the fastest direct sign or verify of the
+    same payload (load only makes the benchmark slower)."""
+    sign, verify = benchmark(payload_bytes=34 * 1024, repeats=5)
+    printed = re.fullmatch(r"Ed25519, 34816 B payload: sign (\d+) us, verify (\d+) us \(mean of 5\)\n",
+                           capsys.readouterr().out)
+    assert printed, "the benchmark's line changed"
+    assert [int(x) for x in printed.groups()] == [round(sign * 1e6), round(verify * 1e6)]
+    key = Ed25519PrivateKey.generate()
+    signer, verifier = Signer(key, "bench", 1), Verifier({1: key.public_key()}, "bench")
+    payload = os.urandom(34 * 1024)
+    direct_sign, direct_verify = [], []
+    for k in range(5):
+        t0 = time.perf_counter()
+        sig = signer.sign("estimate", k, payload)
+        t1 = time.perf_counter()
+        verifier.verify("estimate", 1, k, payload, sig)
+        direct_sign.append(t1 - t0)
+        direct_verify.append(time.perf_counter() - t1)
+    assert sign >= min(direct_sign) / 10 and verify >= min(direct_verify) / 10
