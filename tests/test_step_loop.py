@@ -122,4 +122,3 @@ def test_rejections_are_counted_per_reason_and_logged_without_flooding():
     assert len(lines) == 3 and "step 98" in lines[2] and "(and 1 more" in lines[2]
     assert log.summary() == {"estimate": {"estimate for step #, current step is #": 42,
                                           "estimate from UAV #, not in the fleet": 1}}
-    assert log.by_kind() == {"estimate": 43}

@@ -129,6 +129,3 @@ class ConeGeometry:
             rings = [np.vstack([r, r[:1]]) for r in rings]
             self._sections[key] = (np.concatenate(rings), np.repeat(np.arange(len(rings)), [len(r) for r in rings]))
         return self._sections[key]
-
-    def orientations(self):
-        return np.array([c.orientation for c in self.cones])

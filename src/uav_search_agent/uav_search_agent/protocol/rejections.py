@@ -47,12 +47,6 @@ class RejectionLog:
         else:
             self._quiet[who] += 1
 
-    def by_kind(self):
-        out = Counter()
-        for (kind, _, _), n in list(self.counts.items()):
-            out[kind] += n
-        return dict(out)
-
     def summary(self):
         """{kind: {category: count}} and, where senders are known, {"by_sender": {kind: {sender: count}}}."""
         out, by_sender = {}, {}
