@@ -13,7 +13,7 @@ from helpers import spin_until
 NODES = [("uav_search_agent", "agent", "agent"), ("uav_search_world", "world", "world"),
          ("uav_search_tools", "record", "recorder"), ("uav_search_tools", "watch", "watch")]
 CLIS = [("uav_search_tools", "start"), ("uav_search_tools", "netns"), ("uav_search_tools", "inprocess"),
-        ("uav_search_tools", "benchmark"), ("uav_search_tools", "verify"), ("uav_search_tools", "compare"),
+        ("uav_search_tools", "benchmark"), ("uav_search_tools", "verify"),
         ("uav_search_tools", "plot"), ("uav_search_tools", "montecarlo")]
 
 

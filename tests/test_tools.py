@@ -1,5 +1,5 @@
 """The tools: an in-process recording checked by the independent verifier, which
-also catches a broken guarantee; the comparison table."""
+also catches a broken guarantee; the planners compared on the same seeds."""
 import json
 import subprocess
 
@@ -28,16 +28,18 @@ def test_recorded_sets_pass_the_independent_check_and_tampering_fails(tmp_path):
     assert bad.returncode == 1 and f"target {j}: listed target outside its set" in bad.stdout
 
 
-def test_compare_runs_every_planner_on_the_same_seeds(tmp_path):
-    r = subprocess.run([resolve("uav_search_tools", "compare"), "--seeds", "1", "2", "--duration", "10",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+def test_montecarlo_compares_every_planner_on_the_same_seeds(tmp_path):
+    r = subprocess.run([resolve("uav_search_tools", "montecarlo"), "--runs", "2", "--first-seed", "5", "--duration", "4",
+                        "--no-figures", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    rows = json.loads((tmp_path / "checkpoints.json").read_text())
-    assert sorted((x["planner"], x["seed"]) for x in rows) == [("cover", 1), ("cover", 2), ("lawnmower", 1),
-                                                               ("lawnmower", 2), ("mpc", 1), ("mpc", 2)]
-    assert "mpc" in r.stdout and "lawnmower" in r.stdout and "cover" in r.stdout and "certified 0/2" in r.stdout
-    for x in rows:
-        assert x["summary"]["invariant_violations"] == 0 and x["unexplored_area"]["0"] == 90000.0
+    for planner in ("mpc", "lawnmower", "cover"):
+        assert f"| {planner} | 2 | 0 |" in r.stdout, r.stdout
+        for seed in (5, 6):
+            run = tmp_path / "runs" / planner / f"seed{seed:03d}"
+            assert (run / "scenario.yaml").read_text() == (tmp_path / "runs" / "mpc" / f"seed{seed:03d}" /
+                                                           "scenario.yaml").read_text()
+            assert json.loads((run / "metrics.jsonl").read_text().splitlines()[0])["unexplored_area"] == 90000.0
+    assert json.loads((tmp_path / "summary.json").read_text())["seeds"] == [5, 6]
 
 
 def test_same_seed_same_mission():

@@ -29,7 +29,6 @@ setup(
         "inprocess = uav_search_tools.inprocess:main",
         "benchmark = uav_search_tools.benchmark:main",
         "verify = uav_search_tools.verify:main",
-        "compare = uav_search_tools.compare:main",
         "plot = uav_search_tools.plot:main",
         "montecarlo = uav_search_tools.montecarlo:main",
         "record = uav_search_tools.recorder_node:main",
