@@ -1,7 +1,8 @@
 """One UAV's search agent, ROS-free: estimator + planner behind one object.
 
-The in-process runner and the ROS node both drive an Agent the same way:
-observe -> share estimate (a delta, estimate_delta.py) -> fuse neighbours' estimates -> plan.
+Per step: observe -> share estimate (a delta, estimate_delta.py) -> fuse
+neighbours' estimates -> plan. When each happens is the step protocol,
+agent_step.AgentStep, which the ROS node, the in-process runner and the tests drive.
 """
 from dataclasses import dataclass, field
 

@@ -1,6 +1,7 @@
 """In-process mission: world + N agents, no ROS, lockstep at period T.
 
-Per step k, exactly as the distributed system does it:
+Per step k, exactly as the distributed system does it (each UAV's step
+protocol is agent_step.AgentStep, the one its node drives):
   1. the world sends each UAV its observation (state, detections, neighbours);
   2. each agent updates its estimator and shares its atomic estimate, as a
      delta (estimate_delta.py: the pieces changed since its neighbours
@@ -12,12 +13,15 @@ Per step k, exactly as the distributed system does it:
 Estimates and plans between UAVs pass through the relay's fault model
 (``link``: loss, delay in steps, duplication; none by default): a delayed
 estimate is fused when it arrives (sound: docs/model.md), a plan that is
-late is of no use and dropped. Deterministic for a seed.
+late is of no use and dropped; what the links deliver at step k is all a
+UAV gets before it plans. Deterministic for a seed.
 """
 from dataclasses import dataclass, field, replace
+from functools import partial
 import time
 
 from uav_search_agent.agent import Agent, AgentParams
+from uav_search_agent.agent_step import AgentStep
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
@@ -49,6 +53,8 @@ class Mission:
         self.world = World(scenario, params.world, ap.seeker, ap.dynamics, ap.estimator.noise_bound)
         ids = self.world.uav_ids
         self.agents = {i: Agent(i, ap, fleet=ids) for i in ids}
+        self.agent_steps = {i: AgentStep(a, ids, partial(self._share, i), partial(self._planned, i))
+                            for i, a in self.agents.items()}
         self.steps = int(round(params.duration / ap.dynamics.period))
         self.period = ap.dynamics.period
         self.timing = {"estimator": [], "mpc": []}
@@ -57,45 +63,39 @@ class Mission:
         self.estimate_links, self.plan_links = FaultyLinks(params.link), FaultyLinks(params.link)
 
     def step(self):
-        """One lockstep period; returns the per-step record."""
+        """One lockstep period; returns the per-step record. Everything the links
+        deliver at step k arrives before any UAV plans; the UAVs plan in id order,
+        each once what the links delivered to it is in (AgentStep.expire)."""
         w, k = self.world, self.world.step_index
-        neighbours = self.last_neighbours = w.neighbours()     # in range at step k (tests)
-        est_time = {}
-        for i, agent in self.agents.items():
+        self.last_neighbours = neighbours = w.neighbours()     # in range at step k (tests)
+        self.inputs = {}
+        for i, agent_step in self.agent_steps.items():
             obs = w.observe(i)
-            t0 = time.perf_counter()
-            agent.observe(obs.state, obs.detections)
-            est_time[i] = time.perf_counter() - t0
+            agent_step.observe(k, obs.state, obs.detections, sorted(neighbours[i]))
         shared = {i: a.estimate() for i, a in self.agents.items()}
         self.last_shared = shared                 # each UAV's whole state at step k (tests, recordings)
         record = self.metrics(k, shared)
-        deltas = {}
-        for i, agent in self.agents.items():
-            t0 = time.perf_counter()
-            deltas[i] = agent.share(k, sorted(neighbours[i]))
-            est_time[i] += time.perf_counter() - t0
-            self.estimate_bytes.append(agent.sender.last_bytes)
-        for i in self.agents:
-            for n in sorted(neighbours[i]):
-                self.estimate_links.submit(k, n, [i], deltas[n], "estimate")
         for r, s, delta in self.estimate_links.due(k):
-            t0 = time.perf_counter()
-            self.agents[r].fuse(self.agents[r].receive(s, delta))
-            est_time[r] += time.perf_counter() - t0
-        self.timing["estimator"].extend(est_time[i] for i in self.agents)
-        plans, inputs = {}, {}
-        for i in sorted(self.agents):
-            t0 = time.perf_counter()
-            for n in sorted(neighbours[i]):
-                if n < i:
-                    self.plan_links.submit(k, n, [i], (k, plans[n]), "plan")
-            lower = [p for r, _, (kp, p) in self.plan_links.due(k) if r == i and kp == k]
-            seq = self.agents[i].plan(lower)
-            self.timing["mpc"].append(time.perf_counter() - t0)
-            plans[i] = (w.states[i], seq)
-            inputs[i] = seq[0]
-        w.advance(inputs)
+            self.agent_steps[r].receive_estimate(s, delta.step, delta)
+        for i in sorted(self.agent_steps):
+            for r, s, (step, plan) in self.plan_links.due(k):
+                self.agent_steps[r].receive_plan(s, step, plan)
+            self.agent_steps[i].expire()
+        for kind, name in (("estimator", "estimator"), ("mpc", "planner")):
+            self.timing[kind].extend(self.agent_steps[i].busy[name] for i in sorted(self.agent_steps))
+        w.advance(self.inputs)
         return record
+
+    def _share(self, i, step, delta):
+        """UAV i's estimate delta, to its neighbours in range through the links."""
+        self.estimate_bytes.append(self.agents[i].sender.last_bytes)
+        self.estimate_links.submit(step, i, sorted(self.last_neighbours[i]), delta, "estimate")
+
+    def _planned(self, i, step, state, inputs):
+        """UAV i's plan, to its higher-id neighbours in range (eq. 24); its first input, to the world."""
+        self.inputs[i] = inputs[0]
+        self.plan_links.submit(step, i, [n for n in sorted(self.last_neighbours[i]) if n > i], (step, (state, inputs)),
+                               "plan")
 
     def metrics(self, k, shared):
         """Fig. 5 metrics and invariant check of the estimates shared at step k
