@@ -122,11 +122,11 @@ def test_unsigned_all_explored_estimate_before_the_start_and_mid_mission_is_reje
         pub.publish(all_explored(2, 0))
         spin_until(g.ex, lambda: total(victim) == 1)
         assert victim.rejections.last == ("estimate", "unsigned message (no 64-byte signature)")
-        assert not g.world.loop.started and victim.step is None and victim.estimates == {}
+        assert not g.world.loop.started and victim.agent_step.step is None and victim.agent_step.estimates == {}
         assert np.all(shapely.equals_exact(victim.agent.estimator.unexplored.pieces, initial, 0.0))
         g.ex.add_node(g.world)
-        spin_until(g.ex, lambda: (victim.step or 0) >= 4)
-        for step in (victim.step, victim.step + 1):
+        spin_until(g.ex, lambda: (victim.agent_step.step or 0) >= 4)
+        for step in (victim.agent_step.step, victim.agent_step.step + 1):
             pub.publish(all_explored(2, step))
         spin_until(g.ex, lambda: total(victim) == 3)
         assert rejected(victim, "estimate", "unsigned message") == 3
@@ -153,8 +153,8 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
     genuine = []
     rogue.create_subscription(SharedEstimate, "/uav1/inbox/estimate", genuine.append, STEP, raw=True)
     try:
-        spin_until(g.ex, lambda: (victim.step or 0) >= 4 and pub.get_subscription_count() >= 3)
-        k = victim.step
+        spin_until(g.ex, lambda: (victim.agent_step.step or 0) >= 4 and pub.get_subscription_count() >= 3)
+        k = victim.agent_step.step
         for n, sender in enumerate((2, 3, 4), 1):
             pub.publish(signed(rogue_keys, sender, all_explored(sender, k + 1), "estimate", k + 1))
             spin_until(g.ex, lambda: total(victim) == n)
@@ -167,9 +167,9 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
         spin_until(g.ex, lambda: total(victim) == 4)
         assert victim.rejections.last == ("estimate", f"estimate rejected: bad signature from sender 2 for estimate "
                                                       f"step {k + 1}")
-        late = victim.late_fused
+        late = victim.agent_step.late_fused
         pub.publish(old_raw)                           # replayed unchanged: a late, valid estimate
-        spin_until(g.ex, lambda: victim.late_fused == late + 1)
+        spin_until(g.ex, lambda: victim.agent_step.late_fused == late + 1)
         assert total(victim) == 4
         completed_soundly(g)
         assert victim.agent.estimator.unexplored_area() > 0
@@ -189,8 +189,8 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
     rogue = rogue_node(g, ros_context)
     pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
     try:
-        spin_until(g.ex, lambda: (victim.step or 0) >= 3 and pub.get_subscription_count() >= 2)
-        k = victim.step
+        spin_until(g.ex, lambda: (victim.agent_step.step or 0) >= 3 and pub.get_subscription_count() >= 2)
+        k = victim.agent_step.step
         forged = mc.estimate_msg(2, k + 1, g.agents[2].agent.estimate())
         one_metre = polygon_set_msg(box(150, 150, 151, 151))
         forged.targets = [TargetEstimate(target_id=j, set=one_metre) for j in range(1, 11)]
@@ -292,9 +292,10 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
               (UavState(150.0, 150.0, 1e6), "state.z = 1e+06 m is outside 100 +- 10 m"),
               (UavState(150.0, 150.0, 3000.0), "state.z = 3000 m is outside 100 +- 10 m")]
     try:
-        spin_until(g.ex, lambda: (victim.step or 0) >= 3 and victim.planned and to_agent.get_subscription_count() >= 1
+        spin_until(g.ex, lambda: (victim.agent_step.step or 0) >= 3 and victim.agent_step.planned
+                   and to_agent.get_subscription_count() >= 1
                    and to_world.get_subscription_count() >= 1)
-        k, kw = victim.step, w.world.step_index
+        k, kw = victim.agent_step.step, w.world.step_index
         tracemalloc.start()
         worst = 0.0
         for start, reason in absurd:
@@ -312,14 +313,15 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
         assert rejected(victim, "plan", "rejected: ", sender=2) == 3
         assert rejected(w, "plan", "rejected: ", sender=2) == 3
         for start, _ in absurd:                        # and the same over DDS, from the rogue node
-            to_agent.publish(signed(keystore, 2, mc.plan_msg(2, victim.step, start, [0.0] * 6), "plan", victim.step))
+            current = victim.agent_step.step
+            to_agent.publish(signed(keystore, 2, mc.plan_msg(2, current, start, [0.0] * 6), "plan", current))
             step = w.world.step_index
             to_world.publish(signed(keystore, 2, mc.plan_msg(2, step, start, [0.0] * 6), "plan", step))
         spin_until(g.ex, lambda: total(victim) == 6 and total(w) == 6)
         assert rejected(victim, "plan", "rejected: ", sender=2) == 6
         completed_soundly(g)
         assert w.loop.timeouts == 0 and w.summary["missed_controls"] == 0
-        assert all(a.waits_timed_out == 0 for a in g.agents.values())
+        assert all(a.agent_step.waits_timed_out == 0 for a in g.agents.values())
         unchanged_by_the_attack(g, base)
     finally:
         g.close()
@@ -409,7 +411,8 @@ def paused(ros_context, keystore, scenario):
     from uav_search_agent.protocol.signing import load_signer
     g = Graph(ros_context, keystore, scenario, [1, 2], 600.0)
     try:
-        spin_until(g.ex, lambda: g.agents[1].step == 1 and g.agents[1].planned and g.agents[2].planned)
+        one, two = g.agents[1].agent_step, g.agents[2].agent_step
+        spin_until(g.ex, lambda: one.step == 1 and one.planned and two.planned)
         g.signers = {i: load_signer(keystore, i) for i in range(9)}
         yield g
     finally:
@@ -506,8 +509,9 @@ def random_plan(data, template, step):
 
 def agent_snapshot(a):
     e = a.agent.estimator
-    return (e.unexplored.pieces.copy(), dict(e.targets), a.step, dict(a.estimates), dict(a.plans), a.mission,
-            a.done, a.exit_code, a.agent.state, a.neighbours, a.fused, a.planned, a.late_fused)
+    s = a.agent_step
+    return (e.unexplored.pieces.copy(), dict(e.targets), s.step, dict(s.estimates), dict(s.plans), a.mission,
+            a.done, a.exit_code, a.agent.state, s.neighbours, s.fused, s.planned, s.late_fused)
 
 
 def assert_agent_unchanged(a, before):
@@ -579,7 +583,8 @@ def test_property_observations_at_the_agent(paused):
     def make(data, a):
         m = copy.deepcopy(template)
         m.uav_id = data.draw(small_ints(U32, near=[1, 1, 1, 2]))
-        m.step = data.draw(small_ints(U64, near=[a.step + 1, a.step + 1, a.step, a.step + 2]))
+        k = a.agent_step.step
+        m.step = data.draw(small_ints(U64, near=[k + 1, k + 1, k, k + 2]))
         random_state(data, m.state)
         m.detections = [detection(data) for _ in range(data.draw(st.integers(0, 3)))]
         m.neighbours = data.draw(st.sampled_from([[2], [2], [1, 2], [2, 3], [2, 2]]))
@@ -595,7 +600,7 @@ def test_property_estimates_at_the_agent(paused):
     template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
     def make(data, a):
-        m = random_estimate(data, template, a.step)
+        m = random_estimate(data, template, a.agent_step.step)
         return raw_message(data, g, m, "estimate", fleet_key(m.sender_id))
 
     check_property("estimates_at_the_agent", lambda data: agent_property(
@@ -608,7 +613,7 @@ def test_property_plans_at_the_agent(paused):
     template = mc.plan_msg(2, 1, g.agents[2].agent.state, [0.0] * 6)
 
     def make(data, a):
-        m = random_plan(data, template, a.step)
+        m = random_plan(data, template, a.agent_step.step)
         return raw_message(data, g, m, "plan", fleet_key(m.uav_id))
 
     check_property("plans_at_the_agent", lambda data: agent_property(

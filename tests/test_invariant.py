@@ -1,7 +1,8 @@
 """The guarantee (DESIGN.md), on many seeded worlds: every true target is in
 its set estimate or in Xbar_l for every cone satisfying (10), at every step,
 for every UAV; with and without fusion, with duplicated and reordered
-messages. Also: Xbar_l only shrinks; completeness when Xbar is empty."""
+messages (the relay's fault model). Also: Xbar_l only shrinks; completeness
+when Xbar is empty."""
 import math
 
 import numpy as np
@@ -14,8 +15,9 @@ from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.estimation.estimator import EstimatorParams
 from uav_search_tools.runner import Mission, MissionParams, agent_params_for
 from uav_search_world.scenario import Scenario, ScenarioParams, Target, generate
+from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.truth import invariant_violations
-from uav_search_world.world import World
+from uav_search_world.world import World, WorldParams
 
 SEEDS = range(100, 150)        # 50 worlds
 
@@ -42,42 +44,41 @@ def check(mission, stage):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_invariant_holds_at_every_step(seed):
+    """Through the agents' step protocol (AgentStep); on every third world the relay
+    delays estimates up to two steps (so they overtake each other) and duplicates half.
+    Xbar_l only shrinks on the others: a late partial estimate can regrow a sliver
+    through the outward simplification (DESIGN.md), soundly."""
     rng = np.random.default_rng(seed)
     scen = start_near_targets(generate(seed, ScenarioParams(uav_count=3)), rng)
     planner = "mpc" if seed % 2 else "lawnmower"
-    m = Mission(scen, MissionParams(duration=15.0, planner=planner, check_invariant=False))
+    faulty = seed % 3 == 0
+    link = LinkFaultParams(max_delay=2, duplication=0.5, seed=seed) if faulty else LinkFaultParams()
+    m = Mission(scen, MissionParams(duration=15.0, planner=planner, link=link))
     detected, previous = set(), None
     for _ in range(m.steps):
-        w = m.world
-        nb = w.neighbours()
-        for i, a in m.agents.items():
-            obs = w.observe(i)
-            a.observe(obs.state, obs.detections)
-            detected |= set(obs.detections)
-        assert check(m, "after observation") == []
-        shared = {i: a.estimate() for i, a in m.agents.items()}
-        for i, a in m.agents.items():
-            order = sorted(nb[i], reverse=bool(rng.integers(2)))
-            for n in order + order[:1]:              # reordered, and one duplicated
-                a.fuse(shared[n])
+        record = m.step()
+        assert record["invariant_violations"] == 0               # after observation: what each UAV shared
         assert check(m, "after fusion") == []
+        detected |= set(record["detected_target_ids"])
         areas = np.array([a.estimator.unexplored.areas() for _, a in sorted(m.agents.items())])
-        if previous is not None:
+        if previous is not None and not faulty:
             assert np.all(areas <= previous + 1e-6)                # Xbar_l only shrinks
         previous = areas
-        inputs = {i: a.plan([])[0] for i, a in m.agents.items()}
-        w.advance(inputs)
     assert detected, "the test world must exercise detections"
+    if faulty:
+        assert m.estimate_links.counts["duplicated"] > 0 and sum(a.late_fused for a in m.agent_steps.values()) > 0
+
+
+def isolated(scen, duration):
+    """A mission whose UAVs never hear each other (no communication range)."""
+    return Mission(scen, MissionParams(duration=duration, check_invariant=False, world=WorldParams(comm_range=0.0)))
 
 
 def test_fusion_is_idempotent_and_order_free():
     scen = start_near_targets(generate(7, ScenarioParams(uav_count=3)), np.random.default_rng(7))
-    m = Mission(scen, MissionParams(duration=20.0, check_invariant=False))
-    for _ in range(30):
-        for i, a in m.agents.items():
-            obs = m.world.observe(i)
-            a.observe(obs.state, obs.detections)
-        m.world.advance({i: a.plan([])[0] for i, a in m.agents.items()})
+    m = isolated(scen, 15.0)
+    for _ in range(m.steps):
+        m.step()
     e1, e2, e3 = (m.agents[i].estimate() for i in (1, 2, 3))
 
     def fused(order):
@@ -98,13 +99,11 @@ def test_fusion_is_idempotent_and_order_free():
 def test_without_neighbours_the_invariant_holds_too():
     for seed in (11, 12, 13):
         scen = start_near_targets(generate(seed, ScenarioParams(uav_count=2)), np.random.default_rng(seed))
-        m = Mission(scen, MissionParams(duration=20.0, check_invariant=False))
+        m = isolated(scen, 20.0)
         for _ in range(m.steps):
-            for i, a in m.agents.items():
-                obs = m.world.observe(i)
-                a.observe(obs.state, obs.detections)
+            m.step()
             assert check(m, "isolated") == []
-            m.world.advance({i: a.plan([])[0] for i, a in m.agents.items()})
+            assert all(len(n) == 0 for n in m.last_neighbours.values())
 
 
 def test_completeness_when_unexplored_is_empty():

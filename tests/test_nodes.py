@@ -177,8 +177,8 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         return agent.rejections.last
 
     try:
-        spin_until(g.ex, lambda: agent.step is not None and agent.planned and agent.step >= 2)
-        k = agent.step
+        spin_until(g.ex, lambda: (agent.agent_step.step or 0) >= 2 and agent.agent_step.planned)
+        k = agent.agent_step.step
         good = mc.estimate_msg(2, k, g.agents[2].agent.estimate())
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
         for reason, m in bad_estimates(good) + bad_deltas(good):
@@ -210,13 +210,13 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         assert last()[0] == "observation" and "bad signature from sender 0" in last()[1]
         after = agent.agent.estimator
         assert np.all(shapely.equals_exact(after.unexplored.pieces, before[0], 0.0))
-        assert after.targets.keys() == before[1].keys() and agent.step == k
+        assert after.targets.keys() == before[1].keys() and agent.agent_step.step == k
         # a good message is then accepted: no rejection, and it is kept for fusion
         n = sum(agent.rejections.counts.values())
-        agent.estimates.pop((k, 2), None)
-        agent.fused = False
+        agent.agent_step.estimates.pop((k, 2), None)
+        agent.agent_step.fused = False
         agent.on_estimate(signed(keystore, 2, good, "estimate", k))
-        assert sum(agent.rejections.counts.values()) == n and (k, 2) in agent.estimates
+        assert sum(agent.rejections.counts.values()) == n and (k, 2) in agent.agent_step.estimates
         # the world: spoofed, stale, forged and out-of-bound controls, each for its reason
         w = g.world
         kw = w.world.step_index
@@ -375,7 +375,7 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
         assert len(w.records) == 6 and all(r["invariant_violations"] == 0 for r in w.records)
         assert w.loop.timeouts == 2 and w.loop.lost == {2}
         assert w.summary["missed_controls"] == 6 and w.summary["lost_link"] == [2]
-        assert g.agents[1].waits_timed_out == 2           # steps 0 and 1; then 2 is no longer its neighbour
+        assert g.agents[1].agent_step.waits_timed_out == 2     # steps 0 and 1; then 2 is no longer its neighbour
     finally:
         hung.destroy_node()
         del pubs
