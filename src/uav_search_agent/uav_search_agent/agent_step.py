@@ -36,6 +36,8 @@ PHASES = ("estimate_out", "fused", "planned")     # ms after the observation arr
 
 class AgentStep:
     def __init__(self, agent, fleet, share, planned, wait_timeout=1.0, clock=None, warn=None):
+        """``agent``: the Agent it drives; ``fleet``: every UAV id; ``share``, ``planned``:
+        the output callbacks; ``warn(line)``: where a wait that timed out is told."""
         self.agent, self.uav_id, self.fleet = agent, agent.uav_id, frozenset(fleet)
         self.share, self.planned_out = share, planned
         self.wait_timeout, self.clock = wait_timeout, clock
@@ -48,7 +50,7 @@ class AgentStep:
         self.late_fused = 0
         self.waits_timed_out = 0          # steps planned after the wait without every neighbour's input
         self.phases = {name: [] for name in PHASES}
-        self.busy = {"estimator": 0.0, "planner": 0.0}   # seconds of work in the current step
+        self.busy = {"estimator": 0.0, "planner": 0.0}   # seconds of work in the current step (perf_counter)
 
     # --- checks of what arrives ------------------------------------------------------
     def observation_problem(self, uav_id, step):
@@ -79,7 +81,7 @@ class AgentStep:
         self.step, self.neighbours = step, tuple(neighbours)
         self.fused = self.planned = False
         self.busy = dict.fromkeys(self.busy, 0.0)
-        self.t_observed = self._now()
+        self.t_observed = self.clock() if self.clock else None
         self._work("estimator", self.agent.observe, state, detections)
         self.share(step, self._work("estimator", self.agent.share, step, self.neighbours))
         self._mark("estimate_out")
@@ -156,9 +158,6 @@ class AgentStep:
         out = work(*args)
         self.busy[kind] += time.perf_counter() - t0
         return out
-
-    def _now(self):
-        return None if self.clock is None else self.clock()
 
     def _mark(self, phase):
         if self.clock is not None:

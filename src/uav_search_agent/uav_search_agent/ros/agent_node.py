@@ -91,11 +91,13 @@ class AgentNode(Node):
         if msg is None:
             return
         try:
-            diff = mission_differences(msg.mode, msg.period, msg.uav_model if self.mission is None else None, self.model)
+            unchecked = msg.uav_model if self.mission is None else None
+            diff = mission_differences(msg.mode, msg.period, unchecked, self.model)
         except ValueError as exc:
             return self.reject("mission", str(exc))
         if diff:
-            self.get_logger().error("the world's UAV model differs from this node's; refusing to fly: " + "; ".join(diff))
+            self.get_logger().error("the world's UAV model differs from this node's; refusing to fly: "
+                                    + "; ".join(diff))
             self.done, self.exit_code = True, 2
             return
         self.mission = msg
