@@ -8,7 +8,8 @@ declarations with descriptors; docs/parameters.md lists the same names.
 from dataclasses import dataclass
 import math
 
-from uav_search_agent.params_io import Doc, flatten
+from uav_search_agent.model.uav_model import model_mismatch, uav_model  # noqa: F401 (the agent node's)
+from uav_search_agent.params_io import Doc
 
 PI = math.pi
 
@@ -120,25 +121,3 @@ AGENT_DOCS = {
                               1, 100000),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0, 10.0),
 }
-
-
-def uav_model(params):
-    """{dotted name: value} of the UAV model (seeker, dynamics, estimator) of AgentParams."""
-    return {f"{group}.{name}": v for group in ("seeker", "dynamics", "estimator")
-            for name, v in flatten(getattr(params, group)).items()}
-
-
-def model_mismatch(mine, theirs):
-    """Lines naming every parameter of the UAV model on which two sides disagree."""
-    out = []
-    for name in sorted(set(mine) | set(theirs)):
-        a, b = mine.get(name), theirs.get(name)
-        if _norm(a) != _norm(b):
-            out.append(f"{name}: this node {a!r}, the world {b!r}")
-    return out
-
-
-def _norm(v):
-    if isinstance(v, (list, tuple)):
-        return tuple(_norm(x) for x in v)
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v

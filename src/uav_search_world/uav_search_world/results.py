@@ -15,6 +15,8 @@ import os
 
 from uav_search_agent.model.polygons import to_wkb
 
+from .truth import summarize
+
 STATUSES = ("completed", "interrupted", "aborted")
 
 
@@ -32,6 +34,20 @@ def outcome(summary, status):
         raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
     failed = status != "completed" or summary.get("invariant_violations", 0) > 0
     return dict(summary, status=status, failed=failed)
+
+
+def mission_summary(status, records, scenario, period, wall, loop, metrics_errors=(), **figures):
+    """summary.json of a mission that ended with ``status``: the Fig. 5 summary of
+    its records (truth.summarize), the step loop's counts, then ``figures`` (the
+    world's other counts). A mission whose metrics failed is at best aborted."""
+    summary = summarize(records, scenario, wall, period)
+    summary.update({"mode": loop.mode, "missed_controls": loop.missed_controls,
+                    "missed_controls_by_uav": {str(i): n for i, n in sorted(loop.missed_by_uav.items())},
+                    "control_timeouts": loop.timeouts, "lost_link": sorted(loop.lost), **figures})
+    if metrics_errors:
+        summary["metrics_errors"] = list(metrics_errors)
+        status = "aborted" if status == "completed" else status
+    return outcome(summary, status)
 
 
 class ResultsWriter:

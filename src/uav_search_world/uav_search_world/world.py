@@ -11,8 +11,8 @@ import numpy as np
 import shapely
 
 from uav_search_agent.model.dynamics import DynamicsParams, step as dynamics_step
-from uav_search_agent.estimation.estimator import EstimatorParams
 from uav_search_agent.model.seeker import SeekerParams, footprint_corners
+from uav_search_agent.model.uav_model import EstimatorParams
 
 from .visibility import line_of_sight
 

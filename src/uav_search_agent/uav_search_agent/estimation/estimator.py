@@ -9,36 +9,13 @@ x_t is in X_{i,t}, or x_t is in Xbar_{i,l} for every cone l that satisfies
 assumption (10) at x_t.
 """
 from dataclasses import dataclass, field
-import math
 
 import shapely
 from shapely.geometry import box
 
 from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal
 from uav_search_agent.model.tiles import TiledSets, Tiling
-
-
-@dataclass(frozen=True)
-class EstimatorParams:
-    region: tuple = (0.0, 0.0, 300.0, 300.0)   # X_T on the ground: (x0, y0, x1, y1), m
-    noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
-    tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
-    max_vertices: int = 250                    # per piece, before outer simplification
-    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by <= 5x this (mitre corners)
-
-    def validate(self):
-        x0, y0, x1, y1 = self.region
-        if len(self.region) != 4 or not all(map(math.isfinite, self.region)) or not (x0 < x1 and y0 < y1):
-            raise ValueError(f"estimator.region must be finite (x0, y0, x1, y1) with x0 < x1, y0 < y1, got {self.region!r}")
-        if len(self.noise_bound) != 2 or not all(math.isfinite(w) and w >= 0 for w in self.noise_bound):
-            raise ValueError(f"estimator.noise_bound must be two finite numbers >= 0, got {self.noise_bound!r}")
-        if not (math.isfinite(self.tile_size) and 1.0 <= self.tile_size):
-            raise ValueError(f"estimator.tile_size must be >= 1 m, got {self.tile_size!r}")
-        if not (isinstance(self.max_vertices, int) and self.max_vertices >= 16):
-            raise ValueError(f"estimator.max_vertices must be an integer >= 16, got {self.max_vertices!r}")
-        if not (math.isfinite(self.simplify_tolerance) and self.simplify_tolerance > 0):
-            raise ValueError(f"estimator.simplify_tolerance must be > 0, got {self.simplify_tolerance!r}")
-        return self
+from uav_search_agent.model.uav_model import EstimatorParams
 
 
 @dataclass

@@ -13,8 +13,6 @@ from uav_search_msgs.msg import (ControlCommand, EstimateSummary, PlannedInputs,
                                  UavState as UavStateMsg)
 
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.estimation.estimate_delta import DIGEST_BYTES, EstimateDelta, full_delta
-from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_base_step, check_digest, check_input, check_inputs,
                              check_piece_index, check_state, check_step, check_target_ids)
 from uav_search_agent.model.polygons import EMPTY, plain, summary, summary_of
@@ -128,6 +126,7 @@ def detections_from_msg(m, noise_bound, bounds=None):
 def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
     """The SharedEstimate of an EstimateDelta (or of a whole Estimate: a full one);
     ``encoder`` (a SetEncoder the caller keeps) saves re-encoding pieces."""
+    from uav_search_agent.estimation.estimate_delta import EstimateDelta, full_delta  # the world needs none
     delta = estimate if isinstance(estimate, EstimateDelta) else full_delta(step, estimate)
     m = SharedEstimate(sender_id=int(sender_id), step=int(step), full=delta.full,
                        base_step=int(step if delta.full else delta.base), state_digest=list(delta.digest))
@@ -153,6 +152,7 @@ def _sent_rows(delta):
 
 def delta_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25, bounds=None):
     """Decode a whole SharedEstimate (full or delta) as an EstimateDelta, or raise: never a partial one."""
+    from uav_search_agent.estimation.estimate_delta import DIGEST_BYTES, EstimateDelta
     targets = _targets_from_msg(m, decoder, bounds)
     if len(m.unexplored_sets) != cone_count:
         raise MessageError(f"estimate rejected: {len(m.unexplored_sets)} unexplored sets, expected {cone_count}")
@@ -213,6 +213,7 @@ def _targets_from_msg(m, decoder, bounds):
 def estimate_from_msg(m, tiling, cone_count, decoder, max_vertices=250, tolerance=0.25, bounds=None):
     """Decode a whole, full SharedEstimate as an Estimate or raise (a delta needs
     the receiver's mirror: delta_from_msg and estimate_delta.DeltaReceiver)."""
+    from uav_search_agent.estimation.estimator import Estimate
     if not m.full:
         raise MessageError("estimate rejected: a delta estimate where a full one is needed")
     delta = delta_from_msg(m, tiling, cone_count, decoder, max_vertices, tolerance, bounds)

@@ -1,0 +1,72 @@
+"""The UAV model, ROS-free: what the world and every agent must agree on, the
+seeker (eqs. 1-3), the dynamics (eq. 28) and the estimator's X_T, noise bound
+[w] (eq. 5) and storage. The world loads it without the estimator or the
+planners (``UavModel``); an agent holds it inside its AgentParams.
+``uav_model`` flattens either for the MissionState, ``model_mismatch``
+compares an agent's with the world's.
+"""
+from dataclasses import dataclass, field
+import math
+
+from uav_search_agent.model.dynamics import DynamicsParams
+from uav_search_agent.model.seeker import SeekerParams
+from uav_search_agent.params_io import flatten
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    region: tuple = (0.0, 0.0, 300.0, 300.0)   # X_T on the ground: (x0, y0, x1, y1), m
+    noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
+    tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
+    max_vertices: int = 250                    # per piece, before outer simplification
+    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by <= 5x this (mitre corners)
+
+    def validate(self):
+        x0, y0, x1, y1 = self.region
+        if len(self.region) != 4 or not all(map(math.isfinite, self.region)) or not (x0 < x1 and y0 < y1):
+            raise ValueError(f"estimator.region must be finite (x0, y0, x1, y1) with x0 < x1, y0 < y1, got {self.region!r}")
+        if len(self.noise_bound) != 2 or not all(math.isfinite(w) and w >= 0 for w in self.noise_bound):
+            raise ValueError(f"estimator.noise_bound must be two finite numbers >= 0, got {self.noise_bound!r}")
+        if not (math.isfinite(self.tile_size) and 1.0 <= self.tile_size):
+            raise ValueError(f"estimator.tile_size must be >= 1 m, got {self.tile_size!r}")
+        if not (isinstance(self.max_vertices, int) and self.max_vertices >= 16):
+            raise ValueError(f"estimator.max_vertices must be an integer >= 16, got {self.max_vertices!r}")
+        if not (math.isfinite(self.simplify_tolerance) and self.simplify_tolerance > 0):
+            raise ValueError(f"estimator.simplify_tolerance must be > 0, got {self.simplify_tolerance!r}")
+        return self
+
+
+@dataclass(frozen=True)
+class UavModel:
+    seeker: SeekerParams = field(default_factory=SeekerParams)
+    dynamics: DynamicsParams = field(default_factory=DynamicsParams)
+    estimator: EstimatorParams = field(default_factory=EstimatorParams)
+
+    def validate(self):
+        self.seeker.validate()
+        self.dynamics.validate()
+        self.estimator.validate()
+        return self
+
+
+def uav_model(params):
+    """{dotted name: value} of the UAV model (seeker, dynamics, estimator) of a UavModel
+    or an AgentParams: what the world publishes in its MissionState."""
+    return {f"{group}.{name}": v for group in ("seeker", "dynamics", "estimator")
+            for name, v in flatten(getattr(params, group)).items()}
+
+
+def model_mismatch(mine, theirs):
+    """Lines naming every parameter of the UAV model on which two sides disagree."""
+    out = []
+    for name in sorted(set(mine) | set(theirs)):
+        a, b = mine.get(name), theirs.get(name)
+        if _norm(a) != _norm(b):
+            out.append(f"{name}: this node {a!r}, the world {b!r}")
+    return out
+
+
+def _norm(v):
+    if isinstance(v, (list, tuple)):
+        return tuple(_norm(x) for x in v)
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v

@@ -1,0 +1,181 @@
+"""The world's side of a mission, ROS-free: the World (dynamics, detections,
+eq. 6) stepped by the StepLoop, fed by the UAVs' accepted inputs (inputs.py),
+their estimates and plans relayed to the neighbours in range (Relay), each step
+measured off the critical path (MetricsWorker) and the summary written at the
+end (results.py).
+
+The node is its adapter: it turns messages into calls (``admits``, then
+``control``, ``estimate``, ``plan``; ``tick`` on its timer) and the calls to
+its ``port`` into messages:
+  port.agents_ready() -> bool            every agent on the graph
+  port.step_began(StepStart)             /clock, the graph, the truth, the observations
+  port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes
+  port.publish_metrics(record)           a step's metrics (from the metrics thread)
+  port.mission_ended(summary)            the last MissionState
+  port.warning(line), port.error(line)
+"""
+from dataclasses import dataclass
+import time
+
+from uav_search_agent.protocol.rejections import RejectionLog
+from uav_search_agent.usage import process_usage
+
+from .inputs import StepInputs
+from .metrics_worker import MetricsWorker
+from .mission_stats import MissionStats
+from .relay import receivers
+from .results import mission_summary
+from .step_loop import StepLoop
+from .world import footprint_polygon
+
+
+@dataclass
+class StepStart:
+    """What the UAVs are told as step k begins: the links of G_k (eq. 6), each
+    UAV's neighbours (the lost-link left out: nobody waits for the silent), its
+    observation (eqs. 4-5) and footprint F_i, and the true states."""
+    step: int
+    links: list
+    neighbours: dict
+    observations: dict
+    footprints: dict
+    states: dict
+
+
+class WorldMission:
+    def __init__(self, p, scenario, world, relay, writer, measure, port, mission_id, clock=time.monotonic):
+        """p: WorldNodeParams; measure: MetricsWorker's (in the node: the metrics child's call)."""
+        self.p, self.scenario, self.world, self.relay, self.writer = p, scenario, world, relay, writer
+        self.port, self.mission_id, self.clock = port, mission_id, clock
+        self.ids, self.period = world.uav_ids, world.dynamics.period
+        self.steps = int(round(p.duration / self.period))
+        self.metrics = MetricsWorker(self.steps, writer, measure, port.publish_metrics, self.reject_estimate,
+                                     p.sets_steps)
+        self.loop = StepLoop(self.ids, p.mode, p.control_timeout, p.start_timeout, clock())
+        self.inputs, self.stats = StepInputs(self.ids), MissionStats(clock)
+        self.rejections = RejectionLog(port.warning)
+        self.links, self.finished, self.summary, self.t_first_step = [], False, None, None
+
+    @property
+    def records(self):
+        return self.metrics.records
+
+    @property
+    def controls(self):
+        return self.inputs.controls
+
+    @property
+    def estimates(self):
+        return self.inputs.estimates
+
+    def reject(self, kind, reason, sender=None):
+        self.rejections.reject(kind, reason, sender)    # also called from the metrics thread
+
+    def reject_estimate(self, uav, reason):
+        self.reject("estimate", f"UAV {uav}: {reason}")
+
+    # --- the step loop --------------------------------------------------------------
+    def tick(self):
+        if self.finished:
+            return
+        now = self.clock()
+        if not self.loop.started:
+            action = self.loop.poll_start(now, self.port.agents_ready())
+            if action == "start":
+                self.t_first_step = now
+                self.begin_step()
+            elif action == "abort":
+                self.port.error(f"agents did not come up within start_timeout ({self.p.start_timeout} s)")
+                self.finish("aborted")
+            return
+        end = self.loop.poll(now, period_elapsed=self.p.mode == "realtime")
+        if end is not None:
+            self.end_step(end)
+
+    def begin_step(self):
+        w, k = self.world, self.world.step_index
+        self.links = w.links()
+        nb = {i: n - self.loop.lost for i, n in w.neighbours(self.links).items()}
+        self.inputs.begin(k)
+        self.loop.begin(k, self.clock())
+        self.stats.step_began()
+        obs = {i: w.observe(i) for i in self.ids}
+        self.port.step_began(StepStart(k, self.links, nb, obs, {i: footprint_polygon(o) for i, o in obs.items()},
+                                       dict(w.states)))
+        self.port.relay(self.relay.due(k))       # what the faulty links delayed to this step
+
+    def end_step(self, end):
+        """Advance and begin the next step, then measure the step just ended:
+        the metrics are off the critical path, computed while the agents work."""
+        if end.timed_out and end.late:
+            self.port.warning(f"step {end.step}: UAV(s) {end.late} late (control, plan or estimate) after "
+                              f"{self.p.control_timeout} s; a missing control keeps the previous input")
+        if end.newly_lost:
+            self.port.warning(f"UAV(s) {end.newly_lost} lost-link: flown on their last input and no longer "
+                              "waited for until they send again")
+        self.stats.mark("all_in")
+        self.metrics.hold(end.step, self.inputs.estimates, self.world.states)   # measured once k + 1's are in
+        self.world.advance(dict(self.inputs.controls))
+        if self.world.step_index >= self.steps:
+            self.finish("completed")
+        else:
+            self.begin_step()
+
+    # --- the UAVs' inputs -------------------------------------------------------------
+    def admits(self, kind, uav, step, claimed):
+        """Whether UAV ``uav``'s ``kind`` for ``step`` naming ``claimed`` is for now; else rejected."""
+        reason = self.inputs.refusal(kind, uav, step, claimed)
+        if reason is not None:
+            self.reject(kind, reason, uav)
+        return reason is None
+
+    def control(self, uav, u):
+        if self.inputs.control(uav, u):
+            self.stats.mark("controls")
+        self._arrived("control", uav)
+
+    def estimate(self, uav, step, raw, t_received):
+        """Relay UAV ``uav``'s signed estimate to its neighbours, late ones too; the
+        receivers check its content, the metrics decode it off the critical path."""
+        self.stats.estimate_bytes.append(len(raw))          # what the relay carried, not what it refused
+        self._forward("estimate", uav, raw, t_received)
+        if self.inputs.is_late(step):
+            return
+        self.stats.mark(f"estimate_{uav}")
+        if self.inputs.estimate(uav, raw):
+            self.metrics.release()
+        self._arrived("estimate", uav)
+
+    def plan(self, uav, raw, t_received):
+        """Relay UAV ``uav``'s signed plan (its bounds checked) to its neighbours."""
+        self.stats.mark(f"plan_{uav}")
+        self.stats.plan_bytes.append(len(raw))
+        self._forward("plan", uav, raw, t_received)
+        self._arrived("plan", uav)
+
+    def _forward(self, kind, uav, raw, t_received):
+        self.port.relay(self.relay.send(self.world.step_index, kind, uav, raw, self.links))
+        if receivers(self.links, uav):
+            self.stats.relayed(kind, t_received)
+
+    def _arrived(self, kind, uav):
+        self.loop.arrive(kind, uav)
+        if self.p.mode == "lockstep":
+            self.tick()
+
+    # --- the end ----------------------------------------------------------------------
+    def finish(self, status):
+        """End the mission: every step's metrics, then summary.json with its status."""
+        if self.finished:
+            return
+        self.finished = True
+        self.inputs.close(self.world.step_index)
+        records = self.metrics.close()                 # every step's metrics are in
+        wall = self.clock() - (self.t_first_step or self.loop.t_created)
+        summary = mission_summary(status, records, self.scenario, self.period, wall, self.loop, self.metrics.errors,
+                                  relay_faults=self.relay.counts, mission_id=self.mission_id,
+                                  unmeasured_estimates=self.metrics.unmeasured,
+                                  **self.stats.figures(len(records) * self.period, len(self.ids)),
+                                  rejections=self.rejections.summary(), usage=process_usage())
+        self.summary = self.writer.finish(summary)
+        self.port.mission_ended(self.summary)
