@@ -163,25 +163,70 @@ def _wait_for_step(out, step, p, timeout=120):
         time.sleep(0.05)
 
 
+def _probe(domain):
+    """A node on the launcher's ROS domain that records the steps the world began
+    (/world/communication_graph) and, per UAV, the steps it published a control for."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from uav_search_agent.ros.qos import STEP
+    from uav_search_msgs.msg import CommunicationGraph, ControlCommand
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("probe", context=ctx)
+    began, controls = [-1], {i: set() for i in range(1, 5)}
+    node.create_subscription(CommunicationGraph, "/world/communication_graph", lambda m: began.append(m.step), STEP)
+    for i in controls:
+        node.create_subscription(ControlCommand, f"/uav{i}/control", lambda m, i=i: controls[i].add(m.step), STEP)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    return ex, began, controls
+
+
 def test_a_stalled_agent_in_realtime_costs_only_its_own_controls(tmp_path):
-    """SIGSTOP of UAV 3 for 3 s in realtime: the others publish a control every
-    period (they wait for it at most 0.6 T); UAV 3 misses its own and catches up."""
+    """UAV 3 stopped (SIGSTOP) while the world begins 10 steps in realtime: the
+    world flies on without it and counts UAV 3's controls of those steps as missed;
+    the others go on publishing controls (they wait for UAV 3 at most 0.6 T) and
+    miss fewer; once resumed, UAV 3 flies to the end. The stall is measured in the
+    world's steps, seen on its topics, not in seconds: a busy machine only makes
+    it last longer."""
+    import rclpy
+    from helpers import spin_until
     out = tmp_path / "stall"
     p = _start(out, "--mode", "realtime", "--no-figures", duration=12, stdout=subprocess.PIPE,
                stderr=subprocess.PIPE, text=True)
-    kids = _children_once_up(out, p)
-    victim = _uav3(kids)
-    _wait_for_step(out, 4, p)
-    os.kill(victim, signal.SIGSTOP)
-    time.sleep(3.0)                    # the stall itself (not a synchronisation)
-    os.kill(victim, signal.SIGCONT)
-    stdout, err = p.communicate(timeout=120)
+    first = p.stdout.readline()                            # "start: ..., ROS_DOMAIN_ID=<d>, results in ..."
+    ex, began, controls = _probe(int(first.split("ROS_DOMAIN_ID=")[1].split(",")[0]))
+    try:
+        spin_until(ex, lambda: began[-1] >= 4 or p.poll() is not None, 120)
+        victim = _uav3(_children_once_up(out, p))
+        os.kill(victim, signal.SIGSTOP)
+        stopped_at = began[-1]
+        try:      # fails if a step waits for UAV 3
+            spin_until(ex, lambda: began[-1] >= stopped_at + 10 or p.poll() is not None, 60)
+        finally:
+            os.kill(victim, signal.SIGCONT)
+        assert began[-1] >= stopped_at + 10, (stopped_at, began[-1])
+        spin_until(ex, lambda: p.poll() is not None, 120)
+        stdout, err = p.communicate(timeout=60)
+    finally:
+        ctx = ex.context
+        ex.shutdown()
+        rclpy.try_shutdown(context=ctx)
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+            p.communicate(timeout=60)
     assert p.returncode == 0, err + stdout
     s = json.loads((out / "summary.json").read_text())
     missed = {int(k): v for k, v in s["missed_controls_by_uav"].items()}
-    assert s["status"] == "completed" and s["invariant_violations"] == 0
-    assert missed.get(3, 0) >= 4                                   # about 6 periods stalled
-    assert sum(v for k, v in missed.items() if k != 3) <= 2, missed   # the others flew on
+    assert s["status"] == "completed" and s["steps"] == 24 and s["invariant_violations"] == 0
+    # of the 10 steps begun while UAV 3 was stopped, all but the last and those this probe
+    # heard of late (up to 3: 1.5 s) began after it stopped and ended before it resumed
+    assert missed.get(3, 0) >= 6, missed
+    stalled = set(range(stopped_at + 1, stopped_at + 10))
+    for i in (1, 2, 4):                # the others flew on through the stall: it cost them no more than load does
+        assert controls[i] & stalled and missed.get(i, 0) < missed[3], (i, sorted(controls[i]), missed)
+    assert s["agents"]["uav3"]["last_step"] == 23                  # UAV 3 caught up
 
 
 def test_a_stalled_agent_in_lockstep_costs_one_timeout_and_is_counted(tmp_path):

@@ -12,7 +12,7 @@ its ``port`` into messages:
   port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes
   port.publish_metrics(record)           a step's metrics (from the metrics thread)
   port.mission_ended(summary)            the last MissionState
-  port.warning(line), port.error(line)
+  port.get_logger()                      .warning(line), .error(line)
 """
 from dataclasses import dataclass
 import time
@@ -23,8 +23,8 @@ from uav_search_agent.usage import process_usage
 from .inputs import StepInputs
 from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
-from .relay import receivers
-from .results import mission_summary
+from .relay import Relay, receivers
+from .results import ResultsWriter, mission_summary
 from .step_loop import StepLoop
 from .world import footprint_polygon
 
@@ -43,17 +43,21 @@ class StepStart:
 
 
 class WorldMission:
-    def __init__(self, p, scenario, world, relay, writer, measure, port, mission_id, clock=time.monotonic):
-        """p: WorldNodeParams; measure: MetricsWorker's (in the node: the metrics child's call)."""
-        self.p, self.scenario, self.world, self.relay, self.writer = p, scenario, world, relay, writer
+    def __init__(self, setup, measurer, port, mission_id, clock=time.monotonic):
+        """setup: a world_setup.WorldSetup; measurer: its call(job) is MetricsWorker's measure,
+        closed at the end (in the node: the metrics child, child_process.Child)."""
+        p, self.p, self.scenario, self.world = setup.p, setup.p, setup.scenario, setup.world
+        self.relay, self.writer = Relay(setup.link_faults), ResultsWriter(p.output_dir, setup.scenario)
         self.port, self.mission_id, self.clock = port, mission_id, clock
-        self.ids, self.period = world.uav_ids, world.dynamics.period
+        self.ids, self.period = self.world.uav_ids, self.world.dynamics.period
         self.steps = int(round(p.duration / self.period))
-        self.metrics = MetricsWorker(self.steps, writer, measure, port.publish_metrics, self.reject_estimate,
+        self.measurer = measurer
+        self.metrics = MetricsWorker(self.steps, self.writer, measurer.call, port.publish_metrics, self.reject_estimate,
                                      p.sets_steps)
         self.loop = StepLoop(self.ids, p.mode, p.control_timeout, p.start_timeout, clock())
         self.inputs, self.stats = StepInputs(self.ids), MissionStats(clock)
-        self.rejections = RejectionLog(port.warning)
+        self.log = port.get_logger()
+        self.rejections = RejectionLog(self.log.warning)
         self.links, self.finished, self.summary, self.t_first_step = [], False, None, None
 
     @property
@@ -85,7 +89,7 @@ class WorldMission:
                 self.t_first_step = now
                 self.begin_step()
             elif action == "abort":
-                self.port.error(f"agents did not come up within start_timeout ({self.p.start_timeout} s)")
+                self.log.error(f"agents did not come up within start_timeout ({self.p.start_timeout} s)")
                 self.finish("aborted")
             return
         end = self.loop.poll(now, period_elapsed=self.p.mode == "realtime")
@@ -108,10 +112,10 @@ class WorldMission:
         """Advance and begin the next step, then measure the step just ended:
         the metrics are off the critical path, computed while the agents work."""
         if end.timed_out and end.late:
-            self.port.warning(f"step {end.step}: UAV(s) {end.late} late (control, plan or estimate) after "
+            self.log.warning(f"step {end.step}: UAV(s) {end.late} late (control, plan or estimate) after "
                               f"{self.p.control_timeout} s; a missing control keeps the previous input")
         if end.newly_lost:
-            self.port.warning(f"UAV(s) {end.newly_lost} lost-link: flown on their last input and no longer "
+            self.log.warning(f"UAV(s) {end.newly_lost} lost-link: flown on their last input and no longer "
                               "waited for until they send again")
         self.stats.mark("all_in")
         self.metrics.hold(end.step, self.inputs.estimates, self.world.states)   # measured once k + 1's are in
@@ -171,6 +175,7 @@ class WorldMission:
         self.finished = True
         self.inputs.close(self.world.step_index)
         records = self.metrics.close()                 # every step's metrics are in
+        self.measurer.close()
         wall = self.clock() - (self.t_first_step or self.loop.t_created)
         summary = mission_summary(status, records, self.scenario, self.period, wall, self.loop, self.metrics.errors,
                                   relay_faults=self.relay.counts, mission_id=self.mission_id,

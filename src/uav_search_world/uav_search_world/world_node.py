@@ -1,7 +1,5 @@
-"""ROS 2 node of the world: an adapter around the ROS-free WorldMission
-(mission.py): it loads the parameters, checks each message's size and
-signature, turns messages into calls and the mission's calls into messages.
-Topics: docs/messages.md.
+"""ROS 2 node of the world, an adapter: parameters, signatures and messages in
+and out of the ROS-free WorldMission (mission.py). Topics: docs/messages.md.
   pub /uav<i>/observation, /uav<i>/inbox/{estimate,plan}   to UAV i only, in range
   sub /uav<i>/control, /uav<i>/outbox/{estimate,plan}
   pub /world/mission (latched), /world/metrics (latched, whole mission), /world/communication_graph,
@@ -15,11 +13,9 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from uav_search_agent.model.dynamics import DynamicsParams
-from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
-from uav_search_agent.model.uav_model import EstimatorParams, UavModel, uav_model
+from uav_search_agent.model.seeker import ConeGeometry
+from uav_search_agent.model.uav_model import uav_model
 from uav_search_agent.params_io import build
-from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.protocol.signing import WORLD_ID, load_signer, load_verifier, read_mission_id
 from uav_search_agent.ros.codec import MessageError
 from uav_search_agent.ros.main import run
@@ -32,15 +28,11 @@ from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth
 from visualization_msgs.msg import MarkerArray
 
 from .child_process import Child
-from .link_faults import LinkFaultParams
 from .mission import WorldMission
-from .parameters import DOCS, WorldNodeParams, mission_world
-from .relay import Relay
-from .results import ResultsWriter
+from .parameters import DOCS
 from .ros_markers import world_markers
 from .ros_messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
-from .scenario import ScenarioParams
-from .world import WorldParams
+from .world_setup import load
 
 TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("outbox/plan", PlannedInputs))
 
@@ -48,19 +40,14 @@ TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("ou
 class WorldNode(Node):
     def __init__(self, **kwargs):
         super().__init__("world", **kwargs)
-        self.p, self.bounds = self.group(WorldNodeParams()), self.group(MessageBounds(), "bounds.")
+        s = load(lambda defaults, prefix="": build(defaults, declare_all(self, defaults, DOCS, prefix)))
+        self.p, self.bounds, self.model, self.scenario, self.ids = s.p, s.bounds, s.model, s.scenario, s.world.uav_ids
         self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
-        relay = Relay(self.group(LinkFaultParams(), "link."))
-        scenario_params, world_params = self.group(ScenarioParams(), "scenario."), self.group(WorldParams(), "world.")
-        self.model = UavModel(self.group(SeekerParams(), "seeker."), self.group(DynamicsParams(), "dynamics."),
-                              self.group(EstimatorParams(), "estimator.")).validate()
-        self.scenario, world = mission_world(self.p, scenario_params, world_params, self.model, self.bounds)
         self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
-        self.period, self.ids = self.model.dynamics.period, world.uav_ids
-        self.metrics_child = Child("uav_search_world.ros_metrics_child", (
-            self.scenario, self.period, self.model.estimator, len(ConeGeometry().cones)))
-        self.core = WorldMission(self.p, self.scenario, world, relay, ResultsWriter(self.p.output_dir, self.scenario),
-                                 self.metrics_child.call, self, read_mission_id(self.p.keystore))
+        self.period = self.model.dynamics.period
+        metrics = Child("uav_search_world.ros_metrics_child", (self.scenario, self.period, self.model.estimator,
+                                                                len(ConeGeometry().cones)))
+        self.core = WorldMission(s, metrics, self, read_mission_id(self.p.keystore))
         self.done, self.exit_code = False, 0
         self.pub = {(i, t): self.create_publisher(c, f"/uav{i}/{t}", STEP) for i in self.ids for t, c in
                     (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs))}
@@ -76,10 +63,6 @@ class WorldNode(Node):
         self.timer = self.create_timer(self.period if self.p.mode == "realtime" else 0.02, self.core.tick)
         self.get_logger().info(f"world: seed {self.scenario.seed}, UAVs {self.ids}, {len(self.scenario.targets)} "
                                f"targets, {self.core.steps} steps, {self.p.mode}")
-
-    def group(self, defaults, prefix=""):
-        """One parameter group (a dataclass), declared with its descriptors and validated."""
-        return build(defaults, declare_all(self, defaults, DOCS, prefix))
 
     def __getattr__(self, name):
         """The mission's state (world, loop, records, summary, rejections...) is the core's."""
@@ -124,49 +107,37 @@ class WorldNode(Node):
     def publish_metrics(self, rec):
         self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))
 
-    def warning(self, line):
-        self.get_logger().warning(line)
-
-    def error(self, line):
-        self.get_logger().error(line)
-
     def mission_ended(self, summary):
-        self.metrics_child.close()
         self.publish_mission(MissionState.FINISHED, summary["status"])
         self.done, self.exit_code = True, 1 if summary["failed"] else 0
         self.get_logger().info(f"mission {summary['status']}: {json.dumps(summary)}")
 
-    # --- incoming: size, signature (by UAV i's key), then WorldMission's checks ---------------
-    def _admitted(self, raw, cls, kind, i, claimed):
+    # --- incoming: size, signature (by UAV i's key), WorldMission's checks, bounds ------------
+    def _accepted(self, raw, cls, kind, i, claimed, decode=None):
+        """(message, its decoded content) of UAV i, or None: rejected, for its reason."""
         try:
             m = verified(raw, cls, kind, self.verifier, lambda m: i, lambda m: m.step, self.bounds.max_message_bytes)
         except MessageError as exc:
             return self.core.reject(kind, f"on UAV {i}'s topic: {exc}", i)
-        return m if self.core.admits(kind, i, m.step, claimed(m)) else None
-
-    def _within_bounds(self, kind, i, decode, m):
+        if not self.core.admits(kind, i, m.step, claimed(m)):
+            return None
         try:
-            return decode(m, self.limits), True
+            return m, decode(m, self.limits) if decode else None
         except MessageError as exc:
-            self.core.reject(kind, f"UAV {i}: {exc}", i)
-            return None, False
+            return self.core.reject(kind, f"UAV {i}: {exc}", i)
 
     def on_control(self, i, raw):
-        m = self._admitted(raw, ControlCommand, "control", i, lambda m: m.uav_id)
-        u, ok = self._within_bounds("control", i, control_from_msg, m) if m is not None else (None, False)
-        if ok:
-            self.core.control(i, u)
+        if got := self._accepted(raw, ControlCommand, "control", i, lambda m: m.uav_id, control_from_msg):
+            self.core.control(i, got[1])
 
     def on_estimate(self, i, raw):
         t_received = time.monotonic()
-        m = self._admitted(raw, SharedEstimate, "estimate", i, lambda m: m.sender_id)
-        if m is not None:
-            self.core.estimate(i, m.step, raw, t_received)
+        if got := self._accepted(raw, SharedEstimate, "estimate", i, lambda m: m.sender_id):
+            self.core.estimate(i, got[0].step, raw, t_received)
 
     def on_plan(self, i, raw):
         t_received = time.monotonic()
-        m = self._admitted(raw, PlannedInputs, "plan", i, lambda m: m.uav_id)
-        if m is not None and self._within_bounds("plan", i, plan_from_msg, m)[1]:
+        if self._accepted(raw, PlannedInputs, "plan", i, lambda m: m.uav_id, plan_from_msg):
             self.core.plan(i, raw, t_received)
 
     # --- the end ----------------------------------------------------------------------
