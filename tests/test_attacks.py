@@ -22,6 +22,7 @@ from shapely.geometry import box
 
 from helpers import spin_until
 from test_nodes import Graph, make_scenario, signed
+from uav_search_agent.ros import estimate_messages
 
 UAVS = [(1, 60.0, 150.0, 0.0), (2, 90.0, 160.0, 0.0)]     # neighbours all mission long
 DURATION, STEPS = 6.0, 12
@@ -191,7 +192,7 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
     try:
         spin_until(g.ex, lambda: (victim.agent_step.step or 0) >= 3 and pub.get_subscription_count() >= 2)
         k = victim.agent_step.step
-        forged = mc.estimate_msg(2, k + 1, g.agents[2].agent.estimate())
+        forged = estimate_messages.estimate_msg(2, k + 1, g.agents[2].agent.estimate())
         one_metre = polygon_set_msg(box(150, 150, 151, 151))
         forged.targets = [TargetEstimate(target_id=j, set=one_metre) for j in range(1, 11)]
         pub.publish(copy.deepcopy(forged))
@@ -365,7 +366,7 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
         spin_until(g.ex, lambda: w.world.step_index >= 3 and to_world.get_subscription_count() >= 1
                    and all(p.get_subscription_count() >= 3 for p in to_agents.values()))
         k = w.world.step_index
-        template = mc.estimate_msg(1, k, g.agents[1].agent.estimate())
+        template = estimate_messages.estimate_msg(1, k, g.agents[1].agent.estimate())
         big = {i: signed(keystore, i, big_estimate(i, k, template), "estimate", k) for i in (1, 2)}
         assert 19 * 10**6 < len(big[1]) < 20 * 10**6
         to_agents[1].publish(big[2])                   # "from UAV 2" to UAV 1
@@ -597,7 +598,7 @@ def test_property_observations_at_the_agent(paused):
 def test_property_estimates_at_the_agent(paused):
     from uav_search_agent.ros import messages as mc
     g = paused
-    template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
+    template = estimate_messages.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
     def make(data, a):
         m = random_estimate(data, template, a.agent_step.step)
@@ -688,7 +689,7 @@ def test_property_controls_at_the_world(paused):
 def test_property_estimates_at_the_world(paused):
     from uav_search_agent.ros import messages as mc
     g = paused
-    template = mc.estimate_msg(2, 1, g.agents[2].agent.estimate())
+    template = estimate_messages.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
     def make(data, i, k):
         m = random_estimate(data, template, k)

@@ -135,7 +135,7 @@ def decode(msg, m):
 def test_a_delta_message_round_trips_and_its_malformed_variants_are_rejected():
     from uav_search_agent.ros.codec import MessageError
     from uav_search_agent.ros.codec import tiled_set_msg
-    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_agent.ros.estimate_messages import estimate_msg
     m = mission(8, 3.0, 20)
     for _ in range(m.steps):
         m.step()
@@ -176,8 +176,8 @@ def test_a_recording_with_another_tile_size_gives_the_sets_of_every_step(tmp_pat
     (its MissionState), not a default: with 30 m tiles (the default is 50 m) every
     UAV's deltas rebuild its whole state at every step, as it shared it."""
     from rclpy.serialization import serialize_message
-    from uav_search_agent.parameters import uav_model
-    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_agent.model.uav_model import uav_model
+    from uav_search_agent.ros.estimate_messages import estimate_msg
     from uav_search_msgs.msg import MissionState
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load

@@ -11,6 +11,7 @@ from shapely.geometry import box
 
 from helpers import spin_until
 from uav_search_agent.protocol.wire import MessageError, SetDecoder
+from uav_search_agent.ros import estimate_messages
 
 MSG_TYPES = ["PolygonSet", "UavState", "ControlCommand", "PlannedInputs", "Detection", "Observation",
              "TargetEstimate", "SharedEstimate", "CommunicationGraph", "Obstacle", "TargetTruth", "GroundTruth",
@@ -48,7 +49,7 @@ def sample(name):
         from uav_search_agent.model.tiles import TiledSets, Tiling
         t = TiledSets.full(Tiling((0, 0, 300, 300), 50.0), 8)
         t.subtract([box(40, 40, 120, 90)] * 8)
-        return mc.estimate_msg(3, 42, Estimate({9: box(1, 1, 4, 4)}, t))
+        return estimate_messages.estimate_msg(3, 42, Estimate({9: box(1, 1, 4, 4)}, t))
     if name == "CommunicationGraph":
         return m.CommunicationGraph(step=42, uav_ids=[1, 2, 3], edge_a=[1], edge_b=[3], distance=[150.0])
     if name == "Obstacle":

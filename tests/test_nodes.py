@@ -8,6 +8,7 @@ import pytest
 from shapely.geometry import box
 
 from helpers import spin_until
+from uav_search_agent.ros import estimate_messages
 
 
 def make_scenario(tmp_path, uavs, targets=None):
@@ -179,7 +180,7 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
     try:
         spin_until(g.ex, lambda: (agent.agent_step.step or 0) >= 2 and agent.agent_step.planned)
         k = agent.agent_step.step
-        good = mc.estimate_msg(2, k, g.agents[2].agent.estimate())
+        good = estimate_messages.estimate_msg(2, k, g.agents[2].agent.estimate())
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
         for reason, m in bad_estimates(good) + bad_deltas(good):
             n = sum(agent.rejections.counts.values())

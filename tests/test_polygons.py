@@ -105,7 +105,7 @@ def test_set_codecs_give_back_the_pieces_sent_with_and_without_their_caches():
     from uav_search_agent.estimation.stream import EstimateStream
     from uav_search_agent.protocol.wire import SetDecoder
     from uav_search_agent.ros.codec import SetEncoder, tiled_set_msg
-    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_agent.ros.estimate_messages import estimate_msg
     tiling = Tiling(REGION, 50.0)
     encoder = SetEncoder()
     cached, tiny = SetDecoder(REGION, tiling), SetDecoder(REGION, tiling, capacity=5, set_capacity=1)

@@ -121,7 +121,7 @@ def test_a_simplified_target_set_at_the_border_stays_in_the_region_and_is_accept
     out of X_T, and every receiver rejects a set outside the region (the whole estimate
     with it). Clipped to X_T it stays sound: every true target lies in X_T."""
     from uav_search_agent.estimation.stream import EstimateStream
-    from uav_search_agent.ros.messages import estimate_msg
+    from uav_search_agent.ros.estimate_messages import estimate_msg
     xs = np.linspace(0, 8, 401)
     saw = Polygon([(0, 0), (8, 0)] + [(x, 5.0 + 0.05 * (k % 2)) for k, x in enumerate(xs)][::-1])
     est = SetMembershipEstimator(8)

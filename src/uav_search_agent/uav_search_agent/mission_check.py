@@ -2,7 +2,7 @@
 import json
 import math
 
-from uav_search_agent.parameters import model_mismatch
+from uav_search_agent.model.uav_model import model_mismatch
 
 MODES = ("lockstep", "realtime")
 

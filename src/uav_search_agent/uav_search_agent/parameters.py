@@ -11,7 +11,7 @@ the same names.
 from dataclasses import dataclass
 import math
 
-from uav_search_agent.params_io import Doc, check_ranges, flatten
+from uav_search_agent.params_io import Doc, check_ranges
 
 PI = math.pi
 
@@ -132,25 +132,3 @@ AGENT_DOCS = {
                               1, 100000),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0001, 1.0),
 }
-
-
-def uav_model(params):
-    """{dotted name: value} of the UAV model (seeker, dynamics, estimator) of AgentParams."""
-    return {f"{group}.{name}": v for group in ("seeker", "dynamics", "estimator")
-            for name, v in flatten(getattr(params, group)).items()}
-
-
-def model_mismatch(mine, theirs):
-    """Lines naming every parameter of the UAV model on which two sides disagree."""
-    out = []
-    for name in sorted(set(mine) | set(theirs)):
-        a, b = mine.get(name), theirs.get(name)
-        if _norm(a) != _norm(b):
-            out.append(f"{name}: this node {a!r}, the world {b!r}")
-    return out
-
-
-def _norm(v):
-    if isinstance(v, (list, tuple)):
-        return tuple(_norm(x) for x in v)
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v

@@ -9,9 +9,22 @@ compete with the relay. Every record is written to disk (ResultsWriter) and
 handed to ``publish`` as soon as it is computed.
 """
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
+
+from uav_search_agent.model.uav_model import EstimatorParams
+from uav_search_agent.protocol.message_bounds import MessageBounds
 
 from .results import sets_row
 from .truth import step_metrics
+
+
+class MetricsSetup(NamedTuple):
+    """What the metrics process (ros_metrics_child) is started with."""
+    scenario: object
+    period: float
+    estimator: EstimatorParams
+    cone_count: int
+    bounds: MessageBounds
 
 
 def measure_step(k, period, decoded, scenario, caches, states, with_sets):

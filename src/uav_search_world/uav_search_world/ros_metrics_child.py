@@ -7,27 +7,15 @@ measure (counted as unmeasured): the world never measures a partial, shrunk, sta
 Run as ``python -m uav_search_world.ros_metrics_child``.
 """
 import sys
-from typing import NamedTuple
 
 from rclpy.serialization import deserialize_message
 
-from uav_search_agent.estimation.estimator import EstimatorParams
 from uav_search_agent.estimation.stream import EstimateStream
-from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.protocol.wire import MessageError
 from uav_search_msgs.msg import SharedEstimate
 
 from .child_process import serve
 from .metrics_worker import measure_step
-
-
-class MetricsSetup(NamedTuple):
-    """What the metrics process is started with."""
-    scenario: object
-    period: float
-    estimator: EstimatorParams
-    cone_count: int
-    bounds: MessageBounds
 
 
 def make_handler(setup):

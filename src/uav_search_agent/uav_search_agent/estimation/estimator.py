@@ -15,24 +15,7 @@ from shapely.geometry import box
 
 from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal
 from uav_search_agent.model.tiles import TiledSets, Tiling
-from uav_search_agent.parameters import in_range
-
-
-@dataclass(frozen=True)
-class EstimatorParams:
-    region: tuple = (0.0, 0.0, 300.0, 300.0)   # X_T on the ground: (x0, y0, x1, y1), m
-    noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
-    tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
-    max_vertices: int = 250                    # per piece, before outer simplification
-    simplify_tolerance: float = 0.25           # m; a simplification grows a piece by <= 5x this (mitre corners)
-
-    def validate(self):
-        in_range(self, "estimator.")
-        if len(self.region) != 4 or not (self.region[0] < self.region[2] and self.region[1] < self.region[3]):
-            raise ValueError(f"estimator.region must be (x0, y0, x1, y1) with x0 < x1, y0 < y1, got {self.region!r}")
-        if len(self.noise_bound) != 2:
-            raise ValueError(f"estimator.noise_bound must be two numbers [w1, w2], got {self.noise_bound!r}")
-        return self
+from uav_search_agent.model.uav_model import EstimatorParams
 
 
 @dataclass

@@ -22,7 +22,8 @@ from visualization_msgs.msg import MarkerArray
 from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.agent_step import AgentStep
 from uav_search_agent.mission_check import mission_differences
-from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams, uav_model
+from uav_search_agent.model.uav_model import uav_model
+from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams
 from uav_search_agent.params_io import build
 from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.protocol.rejections import RejectionLog
@@ -31,8 +32,9 @@ from uav_search_agent.readable import ReadableEstimate
 from uav_search_agent.ros.codec import MessageError, SetEncoder
 from uav_search_agent.ros.main import run
 from uav_search_agent.ros.markers import estimate_markers
-from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_msg, estimate_msg,
-                                           estimate_summary_msg, plan_from_msg, plan_msg, state_from_msg, step_of)
+from uav_search_agent.ros.estimate_messages import estimate_msg, estimate_summary_msg
+from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_msg, plan_from_msg, plan_msg,
+                                           state_from_msg, step_of)
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.ros.signing import signed_bytes_of, verified
