@@ -12,6 +12,7 @@ from uav_search_agent.model.seeker import SeekerParams, reach
 from uav_search_agent.params_io import flatten
 from uav_search_agent.planning import make_planner
 from uav_search_agent.planning.planner import Planner
+from uav_search_agent.planning.raster import TemplateLibrary
 from uav_search_agent.planning.tracker import TrackingParams
 
 START = UavState(150.0, -60.0, heading=math.pi / 2)       # south of the region, flying north into it
@@ -85,3 +86,17 @@ def test_footprint_templates_belong_to_their_planner():
     first, second = agent_with("mpc"), agent_with("mpc")
     first.planner.plan(START, first.estimator.unexplored)
     assert first.planner.templates._cache and not second.planner.templates._cache
+
+
+@pytest.mark.parametrize("name", ["mpc", "cover"])
+def test_agents_given_one_template_library_share_its_templates_and_plan_the_same(name):
+    library = TemplateLibrary()
+    params = AgentParams(planner=name)
+    a, b = (Agent(i, params, fleet=[1, 2], library=library) for i in (1, 2))
+    alone = Agent(1, params, fleet=[1, 2])
+    assert a.planner.templates is b.planner.templates
+    assert alone.planner.templates is not a.planner.templates
+    for agent in (a, alone):
+        agent.observe(START, {})
+    assert list(a.plan()) == list(alone.plan())
+    assert library.templates(SeekerParams(depression=1.0), a.geometry.cones, 5.0, 720) is not a.planner.templates

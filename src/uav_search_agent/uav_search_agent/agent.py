@@ -44,16 +44,17 @@ class AgentParams:
 
 
 class Agent:
-    def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None, bounds=MessageBounds()):
+    def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None, bounds=MessageBounds(), library=None):
         """fleet: all UAV ids (the lawnmower and the cover planner split the work among them);
-        bounds: what the estimates it hears are held to."""
+        bounds: what the estimates it hears are held to; library: the planning.raster.TemplateLibrary
+        its planner shares with the other agents of the process (none: its own)."""
         self.uav_id = uav_id
         self.params = params.validate()
         self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
         self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
         ids = sorted(fleet) or [uav_id]
         self.planner = make_planner(params.planner, params, self.geometry, self.estimator.unexplored,
-                                    ids.index(uav_id), len(ids))
+                                    ids.index(uav_id), len(ids), library)
         self.state = None
         digests = PieceDigests()
         self.sender = DeltaSender(params.sharing, digests)

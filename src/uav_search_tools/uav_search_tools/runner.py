@@ -21,6 +21,7 @@ from functools import partial
 import time
 
 from uav_search_agent.agent import Agent, AgentParams
+from uav_search_agent.planning.raster import TemplateLibrary
 from uav_search_agent.agent_step import AgentStep
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 from uav_search_world.results import ResultsWriter, outcome, sets_row
@@ -52,7 +53,8 @@ class Mission:
         ap = agent_params_for(scenario, params)
         self.world = World(scenario, params.world, ap.seeker, ap.dynamics, ap.estimator.noise_bound)
         ids = self.world.uav_ids
-        self.agents = {i: Agent(i, ap, fleet=ids) for i in ids}
+        library = TemplateLibrary()                # one set of footprint templates for the fleet
+        self.agents = {i: Agent(i, ap, fleet=ids, library=library) for i in ids}
         self.agent_steps = {i: AgentStep(a, ids, partial(self._share, i), partial(self._planned, i))
                             for i, a in self.agents.items()}
         self.steps = int(round(params.duration / ap.dynamics.period))

@@ -11,16 +11,17 @@ from uav_search_agent.planning.mpc import SmMpcPlanner
 PLANNERS = ("mpc", "lawnmower", "cover")
 
 
-def make_planner(name, params, geometry, unexplored, index=0, count=1):
+def make_planner(name, params, geometry, unexplored, index=0, count=1, library=None):
     """The planner ``name`` (one of PLANNERS) of UAV ``index`` of a fleet of
     ``count``: params is the AgentParams (seeker, dynamics and the planners'
-    groups), geometry the ConeGeometry, unexplored the estimator's tiled sets."""
+    groups), geometry the ConeGeometry, unexplored the estimator's tiled sets,
+    library the raster.TemplateLibrary it shares with other planners (or none)."""
     if name == "mpc":
-        return SmMpcPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, params.mpc)
+        return SmMpcPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, params.mpc, library)
     if name == "lawnmower":
         return LawnmowerPlanner(unexplored.tiling.region, index, count, params.dynamics, geometry, params.seeker,
                                 params.tracking)
     if name == "cover":
         return CoverPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, geometry, params.cover,
-                            params.tracking, index, count)
+                            params.tracking, index, count, library)
     raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")

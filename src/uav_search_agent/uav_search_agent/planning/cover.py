@@ -31,7 +31,7 @@ from uav_search_agent.planning import lanes
 from uav_search_agent.planning.dubins import shortest
 from uav_search_agent.planning.lanes import HEADINGS, NAMES
 from uav_search_agent.planning.planner import Planner
-from uav_search_agent.planning.raster import DeferredRaster, FootprintTemplates, UnexploredRaster
+from uav_search_agent.planning.raster import DeferredRaster, TemplateLibrary, UnexploredRaster
 from uav_search_agent.planning.tracker import PathFollower, TrackingParams, ahead, route
 from uav_search_agent.parameters import in_range
 
@@ -132,12 +132,12 @@ class CoverPlanner(Planner):
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
     def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(),
-                 tracking=TrackingParams(), index=0, count=1):
+                 tracking=TrackingParams(), index=0, count=1, library=None):
         self.params, self.tracking = params.validate(), tracking.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
         self.region, self.index, self.count = unexplored.tiling.region, index, count
         self._deferred = DeferredRaster(CoverRaster, unexplored, params.cell, seeker)
-        self.templates = FootprintTemplates(seeker, cones, params.cell, 360)
+        self.templates = (library or TemplateLibrary()).templates(seeker, cones, params.cell, 360)
         self._bands, self._lanes = {}, {}
         self.follower, self.goal, self.pass_index, self.steps = None, None, 0, 0      # goal: the Pass flown
         self.queue, self._queue_end, self.flown = [], None, set()

@@ -13,7 +13,7 @@ import numpy as np
 from uav_search_agent.model.dynamics import rollout, step
 from uav_search_agent.model.seeker import fov_orientation, reach
 from uav_search_agent.planning.planner import Planner
-from uav_search_agent.planning.raster import DeferredRaster, FootprintTemplates, UnexploredRaster
+from uav_search_agent.planning.raster import DeferredRaster, TemplateLibrary, UnexploredRaster
 from uav_search_agent.parameters import in_range
 
 
@@ -60,11 +60,11 @@ class TreeNode:
 class SmMpcPlanner(Planner):
     """Chooses u_{i,k:k+h-1} maximising max_l J_l, eq. (27)."""
 
-    def __init__(self, cones, seeker, dynamics, unexplored, params=MpcParams()):
+    def __init__(self, cones, seeker, dynamics, unexplored, params=MpcParams(), library=None):
         self.params = params.validate()
         self.cones, self.seeker, self.dynamics = cones, seeker, dynamics
         self._deferred = DeferredRaster(UnexploredRaster, unexplored, params.cell, seeker)
-        self.templates = FootprintTemplates(seeker, cones, params.cell, params.heading_bins)
+        self.templates = (library or TemplateLibrary()).templates(seeker, cones, params.cell, params.heading_bins)
         self.orient = np.array([c.orientation for c in cones])
         self.levels = [tuple(float(v) * dynamics.input_bound for v in lv) for lv in params.input_levels]
         self._argmax = {}

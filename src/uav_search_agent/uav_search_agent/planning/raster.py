@@ -112,6 +112,22 @@ class FootprintTemplates:
         return (int(round(heading / (2 * math.pi) * self.bins)) % self.bins, round(float(altitude), 6))
 
 
+class TemplateLibrary:
+    """The FootprintTemplates of one seeker, cone set, cell and bin count, made once
+    and handed to every planner given this library: the planners of one process
+    (the in-process fleet) share their templates through the library their owner
+    (the runner) made; an agent given none makes its own."""
+
+    def __init__(self):
+        self._templates = {}
+
+    def templates(self, seeker, cones, cell, bins):
+        key = (seeker, tuple(c.generators.tobytes() for c in cones), float(cell), int(bins))
+        if key not in self._templates:
+            self._templates[key] = FootprintTemplates(seeker, cones, cell, bins)
+        return self._templates[key]
+
+
 class DeferredRaster:
     """A planner's raster, made when the altitude is known: at the first state it
     plans from, with a margin of the footprint's reach there plus 10 m (other
