@@ -181,7 +181,7 @@ def test_a_recording_with_another_tile_size_gives_the_sets_of_every_step(tmp_pat
     from uav_search_msgs.msg import MissionState
     from uav_search_tools import recording
     from uav_search_tools.mission_data import load
-    from uav_search_world.ros_messages import metrics_msg, mission_state_msg, truth_msg
+    from uav_search_world.ros.messages import metrics_msg, mission_state_msg, truth_msg
     agent = AgentParams(estimator=EstimatorParams(tile_size=30.0))
     m = Mission(paper_scenario(2), MissionParams(duration=3.0, agent=agent))
     ids, params = sorted(m.agents), m.agents[1].params

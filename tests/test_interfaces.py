@@ -40,7 +40,7 @@ def sample(name):
         from uav_search_world.world import Observation
         import numpy as np
         o = Observation(3, 42, s, np.zeros((4, 2)), {7: (1.5, 2.5)})
-        from uav_search_world.ros_messages import observation_msg
+        from uav_search_world.ros.messages import observation_msg
         return observation_msg(o, [1, 4], box(0, 0, 5, 5), (5.0, 5.0))
     if name == "TargetEstimate":
         return m.TargetEstimate(target_id=9, set=mcodec.polygon_set_msg(poly))

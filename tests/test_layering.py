@@ -13,9 +13,6 @@ ROS_PACKAGES = {"rclpy", "rosgraph_msgs", "visualization_msgs", "builtin_interfa
 # Known offenders, to be moved into a ros/ room (or off the adapters); the list
 # only shrinks, and an entry that no longer offends fails test_allow_list_is_current.
 ALLOWED = {
-    "uav_search_world/uav_search_world/ros_markers.py",        # world markers: visualization_msgs
-    "uav_search_world/uav_search_world/ros_messages.py",       # world messages: uav_search_msgs
-    "uav_search_world/uav_search_world/ros_metrics_child.py",  # metrics child: rclpy.serialization
     "uav_search_tools/uav_search_tools/recording.py",          # recording reader: the agent's ros.codec
 }
 

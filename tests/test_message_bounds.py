@@ -220,7 +220,7 @@ def test_the_world_metrics_honour_a_max_targets_over_256():
     from uav_search_agent.ros.estimate_messages import estimate_msg
     from uav_search_tools.runner import paper_scenario
     from uav_search_world.metrics_worker import MetricsSetup
-    from uav_search_world.ros_metrics_child import make_handler
+    from uav_search_world.ros.metrics_child import make_handler
     targets = {j: box(j % 290, 1, j % 290 + 2, 3) for j in range(1, 301)}
     raw = serialize_message(estimate_msg(1, 0, Estimate(targets, SetMembershipEstimator(8).unexplored)))
     state = UavState(150.0, 150.0, 100.0)

@@ -165,11 +165,10 @@ def test_an_abort_before_step_zero_still_writes_the_summary(tmp_path):
 
 
 def test_the_world_imports_neither_the_planners_nor_the_estimator_nor_the_agent():
-    """Every module of the world, the node too (the metrics child decodes estimates
-    in its own process: it alone needs the estimate stream)."""
+    """Every module of the world, the node too (the metrics child, ros/metrics_child.py,
+    decodes estimates in its own process: it alone needs the estimate stream)."""
     import uav_search_world
-    names = [f"uav_search_world.{m.name}" for m in pkgutil.iter_modules(uav_search_world.__path__)
-             if m.name != "ros_metrics_child"]
+    names = [f"uav_search_world.{m.name}" for m in pkgutil.iter_modules(uav_search_world.__path__)]
     assert "uav_search_world.world_node" in names and "uav_search_world.mission" in names
     code = ("import importlib, sys\n"
             f"for n in {names!r}: importlib.import_module(n)\n"

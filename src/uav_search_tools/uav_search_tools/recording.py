@@ -112,7 +112,7 @@ def load_recording(path, sets_steps=None):
     import shapely
     from uav_search_agent.estimation.stream import EstimateStream, estimator_of_model
     from uav_search_agent.protocol.wire import MessageError
-    from uav_search_world.ros_messages import metrics_from_msg
+    from uav_search_world.ros.messages import metrics_from_msg
     store = typestore()
     truth, metrics, estimates, mission = {}, {}, {}, None
     for topic, msgtype, _, raw in read_messages(path):

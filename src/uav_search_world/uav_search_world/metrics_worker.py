@@ -19,7 +19,7 @@ from .truth import step_metrics
 
 
 class MetricsSetup(NamedTuple):
-    """What the metrics process (ros_metrics_child) is started with."""
+    """What the metrics process (ros/metrics_child.py) is started with."""
     scenario: object
     period: float
     estimator: EstimatorParams

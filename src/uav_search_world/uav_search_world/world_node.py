@@ -31,8 +31,8 @@ from .child_process import Child
 from .metrics_worker import MetricsSetup
 from .mission import WorldMission
 from .parameters import DOCS
-from .ros_markers import world_markers
-from .ros_messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
+from .ros.markers import world_markers
+from .ros.messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
 from .world_setup import load
 
 TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("outbox/plan", PlannedInputs))
@@ -46,7 +46,7 @@ class WorldNode(Node):
         self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
         self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
         self.period = self.model.dynamics.period
-        metrics = Child("uav_search_world.ros_metrics_child", MetricsSetup(
+        metrics = Child("uav_search_world.ros.metrics_child", MetricsSetup(
             self.scenario, self.period, self.model.estimator, len(ConeGeometry().cones), self.bounds))
         self.core = WorldMission(s, metrics, self, read_mission_id(self.p.keystore))
         self.done, self.exit_code = False, 0

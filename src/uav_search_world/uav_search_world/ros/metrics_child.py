@@ -4,7 +4,7 @@ relay carried, as serialized SharedEstimate bytes, into its estimate stream
 UAV sends, in step order) and measures each step (metrics_worker.measure_step)
 on the whole states. A UAV whose mirror has a gap is left out of that step's
 measure (counted as unmeasured): the world never measures a partial, shrunk, state.
-Run as ``python -m uav_search_world.ros_metrics_child``.
+Run as ``python -m uav_search_world.ros.metrics_child``.
 """
 import sys
 
@@ -14,8 +14,8 @@ from uav_search_agent.estimation.stream import EstimateStream
 from uav_search_agent.protocol.wire import MessageError
 from uav_search_msgs.msg import SharedEstimate
 
-from .child_process import serve
-from .metrics_worker import measure_step
+from uav_search_world.child_process import serve
+from uav_search_world.metrics_worker import measure_step
 
 
 def make_handler(setup):

@@ -1,0 +1,1 @@
+"""The world's ROS adapters: its messages, markers and the metrics process."""
