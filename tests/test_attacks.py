@@ -180,7 +180,6 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
 
 def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_path):
     """Targets 1-10 in a 1 m box with a genuine estimate's unexplored sets: unsigned, and signed by a rogue key."""
-    from uav_search_agent.ros import messages as mc
     from uav_search_agent.ros.codec import polygon_set_msg
     from uav_search_msgs.msg import SharedEstimate, TargetEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
@@ -344,7 +343,6 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
                                                                                         scenario, monkeypatch):
     """Signed by a fleet key (a compromised UAV), sent to both agents and to the world:
     each rejects it by its size without deserializing it; the world relays nothing of it."""
-    from uav_search_agent.ros import messages as mc
     from uav_search_agent.ros import signing as ros_signing
     from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
@@ -596,7 +594,6 @@ def test_property_observations_at_the_agent(paused):
 
 
 def test_property_estimates_at_the_agent(paused):
-    from uav_search_agent.ros import messages as mc
     g = paused
     template = estimate_messages.estimate_msg(2, 1, g.agents[2].agent.estimate())
 
@@ -687,7 +684,6 @@ def test_property_controls_at_the_world(paused):
 
 
 def test_property_estimates_at_the_world(paused):
-    from uav_search_agent.ros import messages as mc
     g = paused
     template = estimate_messages.estimate_msg(2, 1, g.agents[2].agent.estimate())
 

@@ -15,7 +15,7 @@ from uav_search_agent.planning.tracker import PathFollower, TrackingParams
 from uav_search_agent.model.dynamics import DynamicsParams, UavState, step
 from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
-from uav_search_agent.model.tiles import TiledSets, Tiling
+from uav_search_agent.model.tiles import Tiling
 from uav_search_world.truth import area_at, step_metrics, summarize, time_to_certify
 from helpers import tiled
 

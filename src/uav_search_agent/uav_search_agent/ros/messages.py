@@ -11,6 +11,7 @@ from uav_search_msgs.msg import ControlCommand, PlannedInputs, UavState as UavSt
 from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_input, check_inputs, check_state,
                                                       check_step, check_target_ids)
+from uav_search_agent.model.polygons import plain
 from uav_search_agent.ros.codec import MessageError
 
 def _finite(*values):
