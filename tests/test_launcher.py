@@ -64,8 +64,10 @@ def test_multiprocess_cover_planner_equals_the_in_process_runner(tmp_path):
 
 
 def _start(out, *extra, duration=600, **popen):
+    # a background job of a non-interactive shell ignores SIGINT: the launcher gets the default, as from a terminal
     return subprocess.Popen([resolve("uav_search_tools", "start"), "--duration", str(duration), "--out", str(out),
-                             *extra], start_new_session=True, **popen)
+                             *extra], start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **popen)
 
 
 def _children_once_up(out, p, steps=3):
