@@ -17,16 +17,9 @@ from uav_search_agent.estimation.estimator import Estimate, EstimatorParams
 from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_agent.params_io import build
-from uav_search_agent.protocol.message_bounds import (MessageBounds, OutOfBounds, check_base_step, check_digest,
+from uav_search_agent.protocol.message_bounds import (MessageBounds, check_base_step, check_digest,
                                                       check_piece_index, check_target_ids)
-from uav_search_agent.protocol.wire import MessageError, SetDecoder
-
-
-def _bounded(check, *args):
-    try:
-        return check(*args)
-    except OutOfBounds as exc:
-        raise MessageError(f"rejected: {exc}") from None
+from uav_search_agent.protocol.wire import MessageError, SetDecoder, bounded
 
 
 class EstimateStream:
@@ -55,7 +48,7 @@ class EstimateStream:
         if len(m.unexplored_sets) != self.cone_count:
             raise MessageError(f"estimate rejected: {len(m.unexplored_sets)} unexplored sets, "
                                f"expected {self.cone_count}")
-        digest = _bounded(check_digest, bytes(m.state_digest), DIGEST_BYTES)
+        digest = bounded(check_digest, bytes(m.state_digest), DIGEST_BYTES)
         step, shape = int(m.step), (self.cone_count, len(self.tiling))
         if m.full:
             if m.base_step != step or len(m.pieces):
@@ -65,8 +58,8 @@ class EstimateStream:
                                                 homes=[h for _, h in tiled], normalized=True)
             return EstimateDelta(step, targets, None, np.arange(unexplored.pieces.size),
                                  unexplored.pieces.ravel().copy(), digest, shape)
-        base = _bounded(check_base_step, m.base_step, step)
-        index = _bounded(check_piece_index, list(m.pieces), shape[0] * shape[1])
+        base = bounded(check_base_step, m.base_step, step)
+        index = bounded(check_piece_index, list(m.pieces), shape[0] * shape[1])
         return EstimateDelta(step, targets, base, index, self._delta_pieces(m, index), digest, shape)
 
     def _delta_pieces(self, m, index):
@@ -87,7 +80,7 @@ class EstimateStream:
         return pieces
 
     def _targets(self, m):
-        _bounded(check_target_ids, [t.target_id for t in m.targets], self.bounds)
+        bounded(check_target_ids, [t.target_id for t in m.targets], self.bounds)
         targets = {}
         for t in m.targets:
             geom = self.decoder.geometry(t.set)

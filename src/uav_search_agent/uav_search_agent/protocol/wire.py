@@ -101,11 +101,17 @@ def member_payloads(data, bounds=MessageBounds()):
     return out
 
 
-def _bounded(check, *args):
+def bounded(check, *args, error=MessageError, prefix="rejected: ", **kwargs):
+    """``check(*args, **kwargs)`` of message_bounds, its OutOfBounds raised as ``error``
+    (a MessageError by default: the reason a node logs)."""
     try:
-        return check(*args)
+        return check(*args, **kwargs)
     except OutOfBounds as exc:
-        raise PolygonSetError(str(exc)) from None
+        raise error(f"{prefix}{exc}") from None
+
+
+def _bounded(check, *args):
+    return bounded(check, *args, error=PolygonSetError, prefix="")
 
 
 def _u32(data, off, little):

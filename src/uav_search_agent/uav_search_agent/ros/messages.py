@@ -9,9 +9,10 @@ import math
 from uav_search_msgs.msg import ControlCommand, PlannedInputs, UavState as UavStateMsg
 
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, OutOfBounds, check_input, check_inputs, check_state,
+from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, check_input, check_inputs, check_state,
                                                       check_step, check_target_ids)
 from uav_search_agent.model.polygons import plain
+from uav_search_agent.protocol.wire import bounded
 from uav_search_agent.ros.codec import MessageError
 
 def _finite(*values):
@@ -31,7 +32,7 @@ def state_msg(uav_id, step, s, stamp=None):
 
 def state_from_msg(m, limits):
     """UavState of a message, inside the flight envelope of ``limits`` (a Limits)."""
-    return UavState(*_bounded(check_state, _state_fields(m), limits.bounds, limits.dynamics))
+    return UavState(*bounded(check_state, _state_fields(m), limits.bounds, limits.dynamics))
 
 
 class Limits:
@@ -40,13 +41,6 @@ class Limits:
 
     def __init__(self, bounds, dynamics, seeker, region):
         self.bounds, self.dynamics, self.seeker, self.region = bounds, dynamics, seeker, region
-
-
-def _bounded(check, *args, **kwargs):
-    try:
-        return check(*args, **kwargs)
-    except OutOfBounds as exc:
-        raise MessageError(f"rejected: {exc}") from None
 
 
 def plan_msg(uav_id, step, start, inputs, stamp=None):
@@ -62,8 +56,8 @@ def plan_from_msg(m, limits):
     """(start state, inputs) of a PlannedInputs: the start state within reach of
     the region and in the envelope of ``limits``, the inputs bounded."""
     lim = limits
-    start = _bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
-    inputs = _bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
+    start = bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
+    inputs = bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
     if not inputs:
         raise MessageError("plan rejected: no inputs")
     return UavState(*start), inputs
@@ -76,7 +70,7 @@ def _state_fields(m):
 
 def control_from_msg(m, limits):
     """The input u of a ControlCommand, within the input bound."""
-    return _bounded(check_input, m.input, limits.bounds, limits.dynamics)
+    return bounded(check_input, m.input, limits.bounds, limits.dynamics)
 
 
 def control_msg(uav_id, step, u, stamp=None):
@@ -89,7 +83,7 @@ def control_msg(uav_id, step, u, stamp=None):
 # --- observations ---------------------------------------------------------------
 def step_of(m, bounds):
     """A message's step number, within bounds.max_step."""
-    return _bounded(check_step, m.step, bounds)
+    return bounded(check_step, m.step, bounds)
 
 
 def detections_from_msg(m, noise_bound, bounds=None):
@@ -97,7 +91,7 @@ def detections_from_msg(m, noise_bound, bounds=None):
     receiver's noise bound [w] (eq. 5): a world that assumes another bound
     would break the guarantee, so its detections are refused."""
     if bounds is not None:
-        _bounded(check_target_ids, [d.target_id for d in m.detections], bounds)
+        bounded(check_target_ids, [d.target_id for d in m.detections], bounds)
     out = {}
     w1, w2 = noise_bound
     for d in m.detections:
