@@ -9,6 +9,7 @@ from uav_search_msgs.msg import EstimateSummary, SharedEstimate, TargetEstimate
 from uav_search_agent.estimation.estimate_delta import EstimateDelta, full_delta
 from uav_search_agent.model.polygons import EMPTY, plain, summary, summary_of
 from uav_search_agent.ros.codec import polygon_set_msg, tiled_set_msg
+from uav_search_agent.ros.messages import stamped
 
 
 # --- the atomic estimate ------------------------------------------------------------
@@ -25,10 +26,7 @@ def estimate_msg(sender_id, step, estimate, stamp=None, encoder=None):
     m.unexplored_sets = encoder.messages(rows) if encoder is not None else [tiled_set_msg(row) for row in rows]
     if not delta.full:
         m.pieces = [int(i) for i in delta.index]
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
+    return stamped(m, stamp)
 
 
 def _sent_rows(delta):
@@ -50,7 +48,4 @@ def estimate_summary_msg(uav_id, step, estimate, unexplored_area, stamp=None):
     for j, geom in sorted(estimate.targets.items()):
         area, _, bounds = summary(geom)
         m.target_sets.append(f"target {j}: {area:.1f} m^2, bounds {plain(bounds)} m")
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
+    return stamped(m, stamp)

@@ -19,15 +19,20 @@ def _finite(*values):
     return all(math.isfinite(float(v)) for v in values)
 
 
+def stamped(m, stamp=None):
+    """``m`` with its header in the map frame and, if given, the stamp."""
+    m.header.frame_id = "map"
+    if stamp is not None:
+        m.header.stamp = stamp
+    return m
+
+
 # --- states and plans --------------------------------------------------------------
 def state_msg(uav_id, step, s, stamp=None):
     m = UavStateMsg(uav_id=int(uav_id), step=int(step), flight_path_angle=s.flight_path_angle,
                     heading=s.heading, yaw_rate=s.yaw_rate, yaw_rate_derivative=s.yaw_rate_derivative)
     m.position.x, m.position.y, m.position.z = s.x, s.y, s.z
-    if stamp is not None:
-        m.header.stamp = stamp
-    m.header.frame_id = "map"
-    return m
+    return stamped(m, stamp)
 
 
 def state_from_msg(m, limits):
@@ -46,10 +51,7 @@ class Limits:
 def plan_msg(uav_id, step, start, inputs, stamp=None):
     m = PlannedInputs(uav_id=int(uav_id), step=int(step), start_state=state_msg(uav_id, step, start, stamp),
                       inputs=[float(u) for u in inputs])
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
+    return stamped(m, stamp)
 
 
 def plan_from_msg(m, limits):

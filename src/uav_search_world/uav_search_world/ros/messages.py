@@ -7,7 +7,7 @@ from uav_search_msgs.msg import (CommunicationGraph, Detection, GroundTruth, Mis
                                  Observation, Obstacle, TargetTruth)
 
 from uav_search_agent.ros.codec import polygon_set_msg
-from uav_search_agent.ros.messages import state_msg
+from uav_search_agent.ros.messages import stamped, state_msg
 
 
 def sim_time(k, period):
@@ -16,26 +16,19 @@ def sim_time(k, period):
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
-def _stamped(m, stamp):
-    m.header.frame_id = "map"
-    if stamp is not None:
-        m.header.stamp = stamp
-    return m
-
-
 def mission_state_msg(state, status, step, steps, ids, region, uav_model, mission_id, mode, period, stamp=None):
     """MissionState: state is MissionState.RUNNING or FINISHED; uav_model a {name: value} dict."""
     m = MissionState(state=state, status=status, step=int(step), steps=int(steps), uav_ids=[int(i) for i in ids],
                      region=[float(v) for v in region], uav_model=json.dumps(uav_model, sort_keys=True),
                      mission_id=mission_id, mode=mode, period=float(period))
-    return _stamped(m, stamp)
+    return stamped(m, stamp)
 
 
 def graph_msg(k, ids, links, stamp=None):
     """The communication graph G_k (eq. 6) of the links [(a, b, distance)]."""
     m = CommunicationGraph(step=int(k), uav_ids=[int(i) for i in ids], edge_a=[a for a, _, _ in links],
                            edge_b=[b for _, b, _ in links], distance=[float(d) for _, _, d in links])
-    return _stamped(m, stamp)
+    return stamped(m, stamp)
 
 
 def truth_msg(k, scenario, states, stamp=None):
@@ -48,7 +41,7 @@ def truth_msg(k, scenario, states, stamp=None):
         tt.position.x, tt.position.y = float(t.x), float(t.y)
         m.targets.append(tt)
     m.uavs = [state_msg(i, k, states[i], stamp) for i in sorted(states)]
-    return _stamped(m, stamp)
+    return stamped(m, stamp)
 
 
 def observation_msg(obs, neighbours, footprint, noise_bound, stamp=None):
@@ -58,7 +51,7 @@ def observation_msg(obs, neighbours, footprint, noise_bound, stamp=None):
     for j, (y1, y2) in sorted(obs.detections.items()):
         m.detections.append(Detection(target_id=int(j), measurement=[y1, y2],
                                       box=[y1 - w1, y2 - w2, y1 + w1, y2 + w2]))
-    return _stamped(m, stamp)
+    return stamped(m, stamp)
 
 
 # --- Fig. 5 metrics ------------------------------------------------------------------
@@ -71,7 +64,7 @@ METRIC_FIELDS = {"time": float, "unexplored_area": float, "unexplored_area_per_c
 def metrics_msg(rec, stamp=None):
     """MissionMetrics of a per-step record (truth.step_metrics)."""
     m = MissionMetrics(step=int(rec["step"]), **{name: rec[name] for name in METRIC_FIELDS})
-    return _stamped(m, stamp)
+    return stamped(m, stamp)
 
 
 def metrics_from_msg(m):
