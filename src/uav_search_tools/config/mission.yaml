@@ -16,6 +16,7 @@
     dynamics: {period: 0.5, speed: 16.6, substeps: 5, yaw_rate_bound: 0.3, input_bound: 0.15, altitude: 100.0}
     estimator:
       region: [0.0, 0.0, 300.0, 300.0]
+      search_area: ""
       noise_bound: [5.0, 5.0]
       tile_size: 50.0
       max_vertices: 250

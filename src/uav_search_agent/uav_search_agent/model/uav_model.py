@@ -15,7 +15,8 @@ from uav_search_agent.params_io import flatten
 
 @dataclass(frozen=True)
 class EstimatorParams:
-    region: tuple = (0.0, 0.0, 300.0, 300.0)   # X_T on the ground: (x0, y0, x1, y1), m
+    region: tuple = (0.0, 0.0, 300.0, 300.0)   # the bounding box of X_T: (x0, y0, x1, y1), m
+    search_area: str = ""                      # X_T as WKT (local ENU frame, m); "" = the region box (model/area.py)
     noise_bound: tuple = (5.0, 5.0)            # [w_i] = [-w1, w1] x [-w2, w2], m
     tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
     max_vertices: int = 250                    # per piece, before outer simplification
