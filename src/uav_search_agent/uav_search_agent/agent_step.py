@@ -63,12 +63,12 @@ class AgentStep:
 
     def sender_problem(self, kind, sender, step, held_step=None):
         """Why a neighbour's ``kind`` is refused (own id, not in the fleet, a future
-        step), or None. ``held_step``: an observation's step held before the start."""
+        step), or None. ``held_step``: the step of an observation held, not yet taken."""
         if sender == self.uav_id:
             return f"{kind} from this UAV's own id {sender}"
         if sender not in self.fleet:
             return f"{kind} from UAV {sender}, not in the fleet"
-        current = self.step if self.step is not None else held_step
+        current = max((s for s in (self.step, held_step) if s is not None), default=None)
         if current is not None and step > current + 1:      # None: the current step is not known yet
             return f"{kind} for step {step}, a future step (current step is {current})"
         return None

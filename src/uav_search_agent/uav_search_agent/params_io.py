@@ -101,15 +101,25 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 def load_yaml(path):
     """The YAML document of the file ``path``; ValueError naming the file, line
-    and key if a mapping holds a key twice."""
+    and key if a mapping holds a key twice, or the file and line of invalid YAML."""
     with open(path) as f:
-        return yaml.load(f, Loader=_UniqueKeyLoader)
+        try:
+            return yaml.load(f, Loader=_UniqueKeyLoader)
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else path
+            raise ValueError(f"{where}: invalid YAML: {exc.problem or exc.context}") from None
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: invalid YAML: {exc}") from None
 
 
 def read_params_file(path, block="/**"):
     """{dotted name: value} of one block of a ROS 2 parameter file (``<block>:
     ros__parameters: {...}``, nested groups joined with dots), as ``--params-file`` reads it."""
     doc = load_yaml(path) or {}
+    if not isinstance(doc, dict) or not isinstance(doc.get(block) or {}, dict) or not isinstance(
+            (doc.get(block) or {}).get("ros__parameters") or {}, dict):
+        raise ValueError(f"{path}: not a ROS 2 parameter file ({block}: ros__parameters: {{name: value}})")
     out = {}
 
     def walk(d, prefix):

@@ -84,6 +84,7 @@
     uav_id: 1
     fleet: [1, 2, 3, 4]
     wait_timeout: 2.0
+    world_silence_timeout: 10.0
     stats_file: ''
     # The rosbag2 recorder (`start --record`); it also takes fleet and publish_truth.
     output: mission_bag

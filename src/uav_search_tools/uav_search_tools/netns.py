@@ -21,7 +21,7 @@ from uav_search_agent.protocol.signing import export_keystore
 
 from .dds_profile import fastdds_profile, profile_env
 from .hosts import Network, NamespacesUnavailable
-from .start import build_parser, parse_args, run_mission
+from .start import SetupError, build_parser, parse_args, run_mission
 
 
 KEYSTORE_ARG = "keystore:="
@@ -76,7 +76,11 @@ def main(argv=None):
     ap.add_argument("--subnet", default="10.77.0.0/24", help="the hosts' IPv4 subnet (default 10.77.0.0/24)")
     ap.add_argument("--netem", nargs="+", default=[], metavar="ARG",
                     help="tc netem arguments for every host's link, e.g. delay 20ms 5ms loss 1%%")
-    args = parse_args(sys.argv[1:] if argv is None else argv, ap)
+    try:
+        args = parse_args(sys.argv[1:] if argv is None else argv, ap)
+    except SetupError as e:
+        print(f"netns: {e}", file=sys.stderr)
+        return 2
     try:
         hosts = ipaddress.IPv4Network(args.subnet).num_addresses - 2
     except ValueError as e:
@@ -90,6 +94,9 @@ def main(argv=None):
                                                                            args.netem))
     except NamespacesUnavailable as e:
         print(f"netns: cannot set up the hosts' network here: {e}", file=sys.stderr)
+        return 2
+    except SetupError as e:
+        print(f"netns: {e}", file=sys.stderr)
         return 2
 
 

@@ -73,7 +73,8 @@ def load_preset(name=DEFAULT, base_file=None):
     base, overrides = read_params_file(base_file or mission_file()), read_params_file(path)
     unknown = sorted(set(overrides) - set(base))
     if unknown:
-        raise ValueError(f"preset {name}: unknown parameter(s) {', '.join(unknown)}")
+        raise ValueError(f"{base_file or mission_file()} lacks parameter(s) that preset {name} sets: "
+                         f"{', '.join(unknown)}; a parameter file holds every parameter (copy config/mission.yaml)")
     values = {**base, **overrides}
     agent_names = flatten(AgentParams())
     agent = build(AgentParams(), {k: v for k, v in values.items() if k in agent_names})

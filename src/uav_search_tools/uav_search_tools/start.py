@@ -9,24 +9,33 @@ and leaves the results in the output directory: metrics.jsonl, summary.json
 (with its status: completed, interrupted or aborted), scenario.yaml, sets.jsonl,
 the Fig. 4 map and Fig. 5 curves (map.png, curves.png) and one log per node.
 Each mission gets its own keystore (<out>/keys: a key per participant, a new
-mission id), and every message is signed and checked (docs/security.md). A
-node that dies is reported and restarted with the same id (``--no-restart``
-to stop the mission instead); the mission goes on without it meanwhile, and
-the restarted agent rejoins through fusion.
+mission id), and every message is signed and checked (docs/security.md). An
+agent that dies is reported and restarted with the same id, up to
+``--max-restarts`` times; the mission goes on without it meanwhile, and the
+restarted agent rejoins through fusion. One that is not restarted (``--no-restart``,
+its restarts used up, or it exited 2: a set-up error, whose reason is shown) is a
+UAV lost: the fleet flies on, summary.json's ``lost_uavs`` and the final lines
+name it and how it ended; if every UAV is lost the mission stops, aborted.
 With ``--record``, a recorder node writes every topic to a rosbag2 recording;
 the world and the agents wait for it before step 0, and the launcher waits for
 it to hold the last step before stopping. Exit code: 0 if the mission
-completed with the guarantee intact, 130 if interrupted, 1 otherwise.
+completed with the guarantee intact, 130 if interrupted, 2 for a set-up error
+(one line: bad option or parameter file, unwritable output directory, a node
+refusing its parameters), 1 otherwise.
 """
 import argparse
 import json
+import math
 import os
 import signal
 import sys
 import time
 
-from uav_search_agent.params_io import read_params_file, write_params_file
+from uav_search_agent.parameters import AgentNodeParams
+from uav_search_agent.params_io import build, flatten, read_params_file, write_params_file
 from uav_search_agent.protocol.signing import create_keystore
+from uav_search_world.link_faults import LinkFaultParams
+from uav_search_world.parameters import DOCS as WORLD_DOCS, WorldNodeParams
 from uav_search_world.scenario import Scenario
 
 from .presets import add_preset_argument, load_preset, mission_file
@@ -53,7 +62,8 @@ def build_parser(prog="start", description=__doc__):
                     help="record every topic to a rosbag2 recording (default <out>/recording)")
     ap.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="recording format")
     ap.add_argument("--no-figures", action="store_true", help="do not write map.png and curves.png")
-    ap.add_argument("--no-restart", action="store_true", help="stop the mission when an agent dies")
+    ap.add_argument("--no-restart", action="store_true", help="do not restart an agent that dies: the UAV is lost "
+                    "and the fleet flies on")
     ap.add_argument("--max-restarts", type=int, default=3, help="restarts per agent (default 3)")
     ap.add_argument("--control-timeout", type=float, default=None,
                     help="the world's control_timeout, s (default: the parameter file's)")
@@ -67,46 +77,109 @@ def build_parser(prog="start", description=__doc__):
     return ap
 
 
+class SetupError(Exception):
+    """A bad set-up, told in one line (exit code 2)."""
+
+
 def parse_args(argv, ap=None):
+    """The options; SetupError for a value out of its range or a bad parameter file."""
     ap = ap or build_parser()
     args = ap.parse_args(argv)
-    if args.uavs is None:
-        args.uavs = load_preset(args.preset, args.params_file).uav_count
+    try:
+        if args.uavs is None:
+            args.uavs = load_preset(args.preset, args.params_file).uav_count
+    except (ValueError, OSError) as exc:
+        raise SetupError(str(exc)) from None
+    doc = WORLD_DOCS["duration"]
+    if not (math.isfinite(args.duration) and doc.lo <= args.duration <= doc.hi):
+        raise SetupError(f"--duration must be a number of seconds in {doc.range_text()}, got {args.duration:g}")
     if args.uavs < 1 or args.uavs > 64:
-        ap.error("--uavs must be in [1, 64]")
-    if not args.duration > 0:
-        ap.error("--duration must be > 0")
-    if args.wall_limit is not None and not args.wall_limit > 0:
-        ap.error("--wall-limit must be > 0")
+        raise SetupError("--uavs must be in [1, 64]")
+    if args.wall_limit is not None and not (math.isfinite(args.wall_limit) and args.wall_limit > 0):
+        raise SetupError("--wall-limit must be a finite number > 0")
+    if args.max_restarts < 0:
+        raise SetupError("--max-restarts must be >= 0")
     return args
 
 
-def _wait_for_the_end(group, out, show, restarts):
+def check_node_parameters(values, fleet):
+    """The launcher-set parameters of the world and the agents in ``values`` (the
+    mission's parameter file), checked as the nodes will: ValueError naming one."""
+    for defaults, prefix, own in ((WorldNodeParams(), "", {"keystore": "-"}), (LinkFaultParams(), "link.", {}),
+                                  (AgentNodeParams(), "", {"keystore": "-", "fleet": fleet, "uav_id": fleet[0]})):
+        names = flatten(defaults, prefix)
+        build(defaults, {**{k: v for k, v in values.items() if k in names}, **own}, prefix)
+
+
+def _output_dir(args):
+    """The output directory, created, writable and cleared of a previous mission's results."""
+    out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
+    try:
+        os.makedirs(out, exist_ok=True)
+        probe = os.path.join(out, ".writable")
+        with open(probe, "w"):
+            pass
+        os.remove(probe)
+        for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
+            if os.path.exists(os.path.join(out, stale)):
+                os.remove(os.path.join(out, stale))
+    except OSError as exc:
+        raise SetupError(f"output directory {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def _last_line(path):
+    """The last non-empty line of a node's log: its reason, when it exits on a set-up error."""
+    try:
+        with open(path, errors="replace") as f:
+            lines = [line.strip() for line in f if line.strip()]
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""
+
+
+def _how_it_ended(rc):
+    if rc < 0:
+        return f"killed by {signal.Signals(-rc).name}" if -rc in signal.valid_signals() else f"killed by signal {-rc}"
+    return f"exited with code {rc}"
+
+
+def _wait_for_the_end(group, out, show, fleet):
     """Exit code of the mission: the world's, once the recorder (if any) holds
     everything. Agents leave once the world says the mission is over, and the
     recorder once it holds every step: those exits (code 0) are expected. An
-    agent that dies before is restarted while ``restarts`` (name -> restarts
-    left) allows; any other death stops the mission."""
+    agent that dies before is restarted while ``fleet`` (a Fleet) allows, else
+    lost; the mission stops (1, or 2 if each exited on a set-up error) once every
+    UAV is lost, or when the recorder dies."""
     summary = os.path.join(out, "summary.json")
     ended = set()
     while True:
-        name, rc = group.first_exit(ignore=ended, on_poll=show)
+        name, rc = group.first_exit(ignore=ended | set(fleet.lost), on_poll=show)
         if name == "world":
             break
         if rc == 0 and (name == "recorder" or os.path.exists(summary)):
             ended.add(name)
             continue
         log = os.path.join(out, name + ".log")
-        if restarts.get(name, 0) > 0 and not os.path.exists(summary):
-            restarts[name] -= 1
-            print(f"\nstart: {name} exited with code {rc}; restarting it ({restarts[name]} restart(s) left; "
+        if name == "recorder":
+            print(f"\nstart: the recorder {_how_it_ended(rc)}; stopping (see {log})", file=sys.stderr)
+            return 1
+        if fleet.may_restart(name, rc):
+            fleet.restarts[name] += 1
+            print(f"\nstart: {name} {_how_it_ended(rc)}; restarting it ({fleet.left(name)} restart(s) left; "
                   f"see {log})", file=sys.stderr)
             group.restart(name, log)
             continue
-        print(f"\nstart: {name} exited with code {rc} before the mission ended; stopping (see {log})",
+        fleet.lose(name, rc, _last_line(log))
+        print(f"\nstart: {name} lost: {fleet.lost[name]}; the fleet flies on without it (see {log})",
               file=sys.stderr)
-        return 1
+        if fleet.all_lost():
+            print("start: every UAV is lost; stopping the mission (aborted)", file=sys.stderr)
+            return 2 if set(fleet.codes.values()) == {2} else 1
     if rc != 0:
+        if not os.path.exists(summary):
+            print(f"start: the world {_how_it_ended(rc)} without a summary: {_last_line(os.path.join(out, 'world.log'))}",
+                  file=sys.stderr)
         return rc
     if "recorder" in group.procs and "recorder" not in ended:
         rc = group.wait("recorder", timeout=120.0)
@@ -170,8 +243,34 @@ def _agent_stats(out):
     return stats
 
 
-def _report(out, code, t0, figures, restarts):
-    """Finish summary.json, write the figures, print the human summary; the final exit code."""
+class Fleet:
+    """The agents' restarts (each up to ``budget``) and the UAVs lost: not
+    restarted (no budget left, or exit code 2: a set-up error a restart repeats)."""
+
+    def __init__(self, names, budget):
+        self.names, self.budget = list(names), budget
+        self.restarts = dict.fromkeys(self.names, 0)
+        self.lost, self.codes = {}, {}          # name -> how it ended, its exit code
+
+    def left(self, name):
+        return self.budget - self.restarts[name]
+
+    def may_restart(self, name, rc):
+        return rc != 2 and self.left(name) > 0
+
+    def lose(self, name, rc, last_line):
+        why = ("a set-up error is not restarted" if rc == 2 else
+               "not restarted (--no-restart)" if self.budget == 0 else f"its {self.budget} restart(s) used up")
+        self.lost[name] = f"{_how_it_ended(rc)}, {why}" + (f": {last_line}" if rc == 2 and last_line else "")
+        self.codes[name] = rc
+
+    def all_lost(self):
+        return len(self.lost) == len(self.names)
+
+
+def _report(out, code, t0, figures, fleet):
+    """Finish summary.json (the restarts, the UAVs lost: every one lost is an
+    aborted mission), write the figures, print the human summary; the final exit code."""
     path = os.path.join(out, "summary.json")
     if not os.path.exists(path):
         print("start: the world ended without a summary", file=sys.stderr)
@@ -179,7 +278,9 @@ def _report(out, code, t0, figures, restarts):
     with open(path) as f:
         summary = json.load(f)
     summary["launcher_wall_time"] = time.monotonic() - t0
-    summary["restarts"] = restarts
+    summary["restarts"], summary["lost_uavs"] = fleet.restarts, fleet.lost
+    if fleet.all_lost():
+        summary["status"], summary["failed"] = "aborted", True
     summary["agents"] = _agent_stats(out)
     if figures and summary.get("steps"):
         from .plot import mission_figures
@@ -187,6 +288,8 @@ def _report(out, code, t0, figures, restarts):
     with open(path, "w") as f:
         json.dump(summary, f, indent=2)
     print(human_summary(summary, out))
+    for name, how in fleet.lost.items():
+        print(f"  UAV lost: {name} ({how})")
     if code == 0 and summary.get("failed"):
         code = 1
     return code
@@ -201,7 +304,11 @@ def _process_names(args, fleet):
 
 
 def main(argv=None):
-    return run_mission(parse_args(sys.argv[1:] if argv is None else argv))
+    try:
+        return run_mission(parse_args(sys.argv[1:] if argv is None else argv))
+    except SetupError as exc:
+        print(f"start: {exc}", file=sys.stderr)
+        return 2
 
 
 def mission_parameters(args, out, preset):
@@ -211,7 +318,12 @@ def mission_parameters(args, out, preset):
     win over the -p arguments (this launcher's --uavs, --seed, ...), where a
     single file yields to them."""
     path = os.path.join(out, "parameters.yaml")
-    write_params_file(path, {**read_params_file(args.params_file or mission_file()), **preset.overrides})
+    values = {**read_params_file(args.params_file or mission_file()), **preset.overrides}
+    try:
+        check_node_parameters(values, list(range(1, args.uavs + 1)))
+    except ValueError as exc:
+        raise SetupError(f"{args.params_file or mission_file()} (preset {preset.name}): {exc}") from None
+    write_params_file(path, values)
     return path
 
 
@@ -219,12 +331,11 @@ def run_mission(args, placement_for=None):
     """Run the mission of ``args`` (see build_parser) to its end; the exit code.
     ``placement_for(names, domain, out)``: where each process (by name) runs, an
     object as processes.ThisHost (the default: all on this machine), closed at the end."""
-    out = os.path.abspath(args.out or os.path.join("results", f"mission-seed{args.seed}"))
-    os.makedirs(out, exist_ok=True)
-    for stale in ("summary.json", "metrics.jsonl", *[f"uav{i}.stats.json" for i in range(1, args.uavs + 1)]):
-        if os.path.exists(os.path.join(out, stale)):
-            os.remove(os.path.join(out, stale))
-    preset = load_preset(args.preset, args.params_file)
+    out = _output_dir(args)
+    try:
+        preset = load_preset(args.preset, args.params_file)
+    except (ValueError, OSError) as exc:
+        raise SetupError(str(exc)) from None
     params_files = [mission_parameters(args, out, preset)]
     lock = DomainLock(args.domain_id)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain))
@@ -251,7 +362,7 @@ def run_mission(args, placement_for=None):
             raise WallLimitReached
 
     code = 1
-    restarts = {f"uav{i}": 0 if args.no_restart else args.max_restarts for i in fleet}
+    agents = Fleet([f"uav{i}" for i in fleet], 0 if args.no_restart else args.max_restarts)
     try:
         extra = []
         if args.record is not None:
@@ -259,7 +370,7 @@ def run_mission(args, placement_for=None):
             extra = ["-p", "extra_subscribers:=1"]
         for name, argv in _node_argv(args, params_files, out, fleet, extra).items():
             group.start(name, argv, os.path.join(out, f"{name}.log"))
-        code = _wait_for_the_end(group, out, show, restarts)
+        code = _wait_for_the_end(group, out, show, agents)
     except KeyboardInterrupt:
         print("\nstart: interrupted; stopping every node (the world writes what it has)", file=sys.stderr)
         code = 130
@@ -274,8 +385,7 @@ def run_mission(args, placement_for=None):
         lock.release()
         _show_new_records(follower, progress)
         progress.close()
-    return _report(out, code, t0, not args.no_figures,
-                   {n: args.max_restarts - left for n, left in restarts.items()})
+    return _report(out, code, t0, not args.no_figures, agents)
 
 
 def _show_new_records(follower, progress):

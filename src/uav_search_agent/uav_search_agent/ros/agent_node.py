@@ -4,6 +4,10 @@
 Topics (relative to the node's namespace, /uav<id> by convention):
   sub observation, inbox/estimate, inbox/plan   from the world: this UAV's observation, neighbours' relayed
   sub /world/mission    MissionState (latched): the UAV model to check (a mismatch exits with code 2), the end
+The node leaves on the world's silence or another mission's keystore (world_watch.py).
+An observation is taken once every message that arrived before it was handled,
+and only the newest one waiting: an agent that is behind (restarted, or on a
+busy machine) joins at the world's current step instead of working off a backlog.
   pub outbox/estimate, outbox/plan, control    this UAV's estimate delta, input sequence and first input
   pub estimate_summary, markers                 what it knows, readable (only while subscribed)
 Every message is signed by its author and every incoming one is checked first:
@@ -15,6 +19,7 @@ import sys
 import time
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from uav_search_msgs.msg import ControlCommand, EstimateSummary, MissionState, Observation, PlannedInputs, SharedEstimate
 from visualization_msgs.msg import MarkerArray
@@ -29,6 +34,7 @@ from uav_search_agent.protocol.message_bounds import MessageBounds
 from uav_search_agent.protocol.rejections import RejectionLog
 from uav_search_agent.protocol.signing import WORLD_ID, load_signer, load_verifier
 from uav_search_agent.readable import ReadableEstimate
+from uav_search_agent.world_watch import WorldWatch
 from uav_search_agent.ros.codec import MessageError, SetEncoder
 from uav_search_agent.ros.main import run
 from uav_search_agent.ros.markers import estimate_markers
@@ -68,6 +74,10 @@ class AgentNode(Node):
                                     (MissionState, "/world/mission", self.on_mission, latched())):
             self.create_subscription(cls, topic, cb, qos, raw=True)
         self.create_timer(0.05, self.check_deadline)
+        self.take_held = self.create_timer(1e-4, self.check_deadline)    # fires behind what is queued now
+        self.take_held.cancel()
+        self.watch = WorldWatch(p.world_silence_timeout, self.verifier.mission_id, time.monotonic())
+        self.create_timer(0.25, self.watch_world)
         self.get_logger().info(f"UAV {p.uav_id} ready ({params.planner}, {self.agent.cone_count} cones)")
 
     # --- in: verify and decode ---------------------------------------------------------------
@@ -85,7 +95,7 @@ class AgentNode(Node):
         """Check the world's UAV model once; end when the mission is finished."""
         msg = self._verified(raw, MissionState, "mission", lambda m: WORLD_ID)
         if msg is None:
-            return
+            return self._foreign_mission(raw)
         try:
             unchecked = msg.uav_model if self.mission is None else None
             diff = mission_differences(msg.mode, msg.period, unchecked, self.model)
@@ -113,8 +123,8 @@ class AgentNode(Node):
                                                                       lambda m: WORLD_ID)
         if msg is None:
             return
-        if not (self.mission is not None and self.outputs_matched()):
-            self.held_observation = msg          # processed by check_deadline once ready
+        if not isinstance(raw, Observation) or not (self.mission is not None and self.outputs_matched()):
+            self._hold(msg)          # processed by check_deadline once ready
             return
         try:
             refuse_if(self.agent_step.observation_problem(msg.uav_id, msg.step))
@@ -152,10 +162,32 @@ class AgentNode(Node):
         self.progress()
 
     def check_deadline(self):
+        self.take_held.cancel()
         if self.held_observation is not None and self.mission is not None and self.outputs_matched():
             msg, self.held_observation = self.held_observation, None
             self.on_observation(msg)
         self.progress()
+
+    # --- lifecycle: the held observation, the world's silence, another mission ---------------
+    def _hold(self, msg):
+        """Keep the newest observation; take it once what arrived before it was handled."""
+        if self.held_observation is None or msg.step > self.held_observation.step:
+            self.held_observation = msg
+        self.take_held.reset()
+
+    def _foreign_mission(self, raw):
+        """A MissionState that did not verify: note the mission it names (WorldWatch decides)."""
+        try:
+            self.watch.foreign_mission(deserialize_message(raw, MissionState).mission_id, time.monotonic())
+        except Exception:  # undeserializable: already rejected as such
+            pass
+
+    def watch_world(self):
+        leave = self.watch.check(time.monotonic(), self.agent_step.step,
+                                 self.count_publishers("/world/mission") > 0, self.mission is not None)
+        if leave is not None and not self.done:
+            (self.get_logger().error if leave.code == 2 else self.get_logger().warning)(leave.reason)
+            self.done, self.exit_code = True, leave.code
 
     # --- out: encode, sign, publish ----------------------------------------------------------
     def progress(self):
