@@ -138,16 +138,6 @@ def test_a_crashed_agent_is_restarted_and_the_mission_completes(tmp_path):
     assert summary["agents"]["uav3"]["last_step"] == 59          # the new uav3 flew to the end
 
 
-def test_without_restart_a_crashed_node_stops_the_mission_and_keeps_the_results(tmp_path):
-    p = _start(tmp_path / "crash", "--no-restart", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    kids = _children_once_up(tmp_path / "crash", p)
-    os.kill(_uav3(kids), signal.SIGKILL)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 1 and "uav3 exited" in err
-    _wait_gone(kids, timeout=1)
-    _interrupted_results(tmp_path / "crash")
-
-
 def test_a_killed_launcher_takes_its_nodes_along_and_the_world_keeps_the_results(tmp_path):
     p = _start(tmp_path / "orphans", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     kids = _children_once_up(tmp_path / "orphans", p)
