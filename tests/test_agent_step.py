@@ -179,7 +179,8 @@ def test_senders_are_checked_against_own_id_fleet_and_step():
     step.observe(4, "x4", {}, (1,))
     assert step.sender_problem("estimate", 1, 5) is None             # the next step: kept early
     assert step.sender_problem("estimate", 3, 6) == "estimate for step 6, a future step (current step is 4)"
-    assert step.sender_problem("estimate", 3, 6, held_step=9) is not None   # the current step wins
+    assert step.sender_problem("estimate", 3, 10, held_step=9) is None   # a newer observation held: the world is at 9
+    assert step.sender_problem("estimate", 3, 11, held_step=9) is not None
 
 
 def test_observations_for_another_uav_or_an_old_step_are_refused():

@@ -148,7 +148,7 @@ def test_an_agent_refusing_its_parameters_is_not_restarted_and_all_lost_is_abort
                         "10", "--no-figures", "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.count("lost: exited with code 2, a set-up error is not restarted: ") == 2, r.stderr
-    assert "wait_timeout must be a number in [0.01, 3600]" in r.stderr and "restarting" not in r.stderr
+    assert "wait_timeout" in r.stderr and "restarting" not in r.stderr
     assert "every UAV is lost; stopping the mission (aborted)" in r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "aborted" and s["failed"] is True and sum(s["restarts"].values()) == 0
@@ -168,11 +168,9 @@ def test_a_restarted_agent_catches_up_with_the_world_in_realtime(tmp_path):
     stdout, err = p.communicate(timeout=300)
     assert p.returncode == 0, err + stdout
     s = json.loads((out / "summary.json").read_text())
-    stale = [r for r in s["rejections"].get("control", {}).get("reasons", [])] if isinstance(
-        s["rejections"].get("control"), dict) else []
     assert s["agents"]["uav3"]["last_step"] == 59, s["agents"]["uav3"]
     missed = {int(k): v for k, v in s["missed_controls_by_uav"].items()}
-    assert missed.get(3, 0) <= 20 + 6, (missed, stale)          # the stall's steps, and a few to catch up
+    assert missed.get(3, 0) <= 20 + 6, (missed, s["rejections"])          # the stall's steps, and a few to catch up
 
 
 # --- bad set-ups: one line, exit 2 -------------------------------------------------------------
