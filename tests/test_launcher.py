@@ -131,7 +131,7 @@ def test_a_crashed_agent_is_restarted_and_the_mission_completes(tmp_path):
     os.kill(_uav3(kids), signal.SIGKILL)
     stdout, err = p.communicate(timeout=120)
     assert p.returncode == 0, err + stdout
-    assert "uav3 exited with code -9; restarting it" in err
+    assert "uav3 killed by SIGKILL; restarting it" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["steps"] == 60 and summary["invariant_violations"] == 0
     assert summary["restarts"]["uav3"] == 1 and sum(summary["restarts"].values()) == 1
