@@ -11,7 +11,7 @@ import pytest
 
 from test_launcher import _children_once_up, _start, _uav3
 from test_ros_run import _mission_yaml, resolve
-from uav_search_agent.world_watch import MISMATCH_GRACE, WorldWatch
+from uav_search_agent.world_watch import WorldWatch
 
 
 # --- WorldWatch, ROS-free ------------------------------------------------------------------
@@ -53,12 +53,12 @@ def test_without_a_world_the_watch_leaves_and_another_missions_keystore_is_a_set
     w = WorldWatch(10.0, "m1", now=0.0)
     w.foreign_mission("m1", 0.1)                                   # its own mission: a forgery, rejected elsewhere
     w.foreign_mission("m2", 0.2)
-    assert w.check(0.2 + MISMATCH_GRACE / 2, None, True, False) is None
-    leave = w.check(0.25 + MISMATCH_GRACE, None, True, False)
+    assert w.check(0.2 + 10.0, None, True, False) is None            # the genuine one may still come
+    leave = w.check(0.25 + 10.0, None, True, False)
     assert leave.code == 2 and "keystore is of mission m1, the world's mission is m2" in leave.reason
     w = WorldWatch(10.0, "m1", now=0.0)
     w.foreign_mission("m2", 0.0)
-    assert w.check(0.25 + MISMATCH_GRACE, None, True, True) is None   # the genuine one verified too
+    assert w.check(0.25 + 10.0, None, True, True) is None            # the genuine one verified too
 
 
 # --- nodes started by hand (ros2 run) ---------------------------------------------------------
@@ -116,7 +116,8 @@ def test_an_agent_with_another_missions_keystore_exits_2_naming_the_mismatch(tmp
     create_keystore(other, [1, 2])
     world = _node(resolve("uav_search_world", "world"), "fleet:=[1, 2]", "scenario.uav_count:=2",
                   f"output_dir:={tmp_path / 'out'}", f"keystore:={keystore}")
-    agent = _node(resolve("uav_search_agent", "agent"), "fleet:=[1, 2]", "uav_id:=2", f"keystore:={other}", ns="/uav2")
+    agent = _node(resolve("uav_search_agent", "agent"), "fleet:=[1, 2]", "uav_id:=2", f"keystore:={other}",
+                  "world_silence_timeout:=3.0", ns="/uav2")
     try:
         text = _wait_exit(agent, 60)
     finally:

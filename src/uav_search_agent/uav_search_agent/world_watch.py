@@ -9,8 +9,11 @@ reaches every UAV. An agent therefore leaves, with a one-line reason, when
 - before its first observation, no world has been on the graph for that long
   (started after the mission ended, or without a world); a world on the graph
   that waits for the fleet to come up keeps it;
-- the only MissionState heard for ``MISMATCH_GRACE`` s is of another mission
-  (its keystore is not this mission's): exit code 2, a set-up error.
+- the only MissionState heard for ``world_silence_timeout`` s is of another
+  mission (its keystore is not this mission's): exit code 2, a set-up error.
+  That MissionState is unverifiable, so anybody could send one: it only names
+  the reason this agent leaves when it would leave anyway (no verified world
+  for the whole timeout); it never makes an agent with a genuine world leave.
 
 Time in which this process itself did not run (SIGSTOP, a starved machine: two
 checks more than ``SUSPENDED_GAP`` apart) is nobody's silence and not counted.
@@ -18,7 +21,6 @@ checks more than ``SUSPENDED_GAP`` apart) is nobody's silence and not counted.
 from typing import NamedTuple
 
 SUSPENDED_GAP = 1.0      # s between two checks beyond which this process was held
-MISMATCH_GRACE = 2.0     # s for the genuine MissionState to arrive after another mission's
 
 
 class Leave(NamedTuple):
@@ -47,7 +49,7 @@ class WorldWatch:
         self.t_checked = now
         if step != self.step or (step is None and world_waiting):
             self.step, self.t_heard = step, now
-        if self.foreign and not mission_checked and now - self.foreign[1] > MISMATCH_GRACE:
+        if self.foreign and not mission_checked and now - self.foreign[1] > self.timeout:
             return Leave(2, f"this UAV's keystore is of mission {self.mission_id}, the world's mission is "
                             f"{self.foreign[0]}: start it with the mission's keystore (docs/security.md)")
         if now - self.t_heard <= self.timeout:
