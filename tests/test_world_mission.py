@@ -80,15 +80,26 @@ class Port:
         return self.log
 
 
-class Measurer:
-    """The metrics child's stand-in: measures nothing (no record), counts its jobs."""
+def fake_record(k, certified=False, area=100.0):
+    """A step's record with what the summary reads (truth.step_metrics has more)."""
+    return {"step": k, "time": k * 0.5, "unexplored_area": area, "unexplored_area_max": area, "certified": certified,
+            "targets_detected": 0, "targets_known_by_all": 0, "invariant_violations": 0}
 
-    def __init__(self):
-        self.jobs, self.closed = [], False
+
+class Measurer:
+    """The metrics child's stand-in: a record of every step whose estimates came
+    (``certify_at``: certified from that step on), counts its jobs."""
+
+    def __init__(self, certify_at=None):
+        self.jobs, self.closed, self.certify_at = [], False, certify_at
 
     def call(self, job):
         self.jobs.append(job)
-        return None, None, [], []
+        k, messages = job[0], job[1]
+        if not messages:
+            return None, None, [], []
+        certified = self.certify_at is not None and k >= self.certify_at
+        return fake_record(k, certified, 0.0 if certified else 100.0), None, [], []
 
     def close(self):
         self.closed = True
@@ -102,12 +113,12 @@ class Clock:
         return self.now
 
 
-def mission(tmp_path, uavs=3, steps=3, **params):
+def mission(tmp_path, uavs=3, steps=3, measurer=None, **params):
     """A lockstep mission of ``steps`` steps on a generated scenario, the UAVs 1..uavs."""
     scenario = generate(5, ScenarioParams(uav_count=uavs))
     p = WorldNodeParams(duration=steps * 0.5, keystore="keys", output_dir=str(tmp_path), **params)
     setup = WorldSetup(p, None, LinkFaultParams(), None, scenario, World(scenario))
-    port, measurer, clock = Port(), Measurer(), Clock()
+    port, measurer, clock = Port(), measurer or Measurer(), Clock()
     return WorldMission(setup, measurer, port, "m-1", clock), port, measurer, clock
 
 
@@ -177,3 +188,72 @@ def test_the_world_imports_neither_the_planners_nor_the_estimator_nor_the_agent(
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_a_step_flown_but_never_measured_makes_the_mission_incomplete_and_names_the_absent(tmp_path):
+    from uav_search_tools.progress import human_summary
+    m, port, measurer, clock = mission(tmp_path, steps=4)
+    port.ready = True
+    m.tick()
+    send_all(m, 0, [1, 2, 3])
+    for i in (1, 2, 3):                          # step 1: the plans and controls, no estimate reaches the world
+        m.plan(i, b"p", 0.0)
+        m.control(i, 0.0)
+    clock.now = 10.0                             # step 1 ends on control_timeout, nobody lost
+    m.tick()
+    send_all(m, 2, [1, 2])                       # UAV 3 silent in step 2
+    clock.now = 20.0
+    m.tick()
+    assert m.loop.lost == {3}
+    send_all(m, 3, [3, 1, 2])                    # UAV 3 is back: logged, awaited again
+    assert any("UAV 3 back from lost-link" in line for line in port.log.lines)
+    s = port.ended
+    assert s["status"] == "completed" and s["failed"] is True and s["complete"] is False
+    assert (s["unmeasured_steps"], s["first_unmeasured_step"], s["steps_flown"]) == (1, 1, 4)
+    assert s["absent_uavs"] == {"3": "no control in 25% of the steps (lost-link in 0%)"}
+    text = human_summary(s)
+    assert "(FAILED, INCOMPLETE)" in text.splitlines()[0] and "1 of 4 steps flown never measured" in text
+    assert "UAV 3 absent" in text and "all by" not in text and "ended: duration reached" in text
+
+
+def test_stop_when_certified_ends_the_mission_completed_at_the_first_certified_step(tmp_path):
+    m, port, measurer, clock = mission(tmp_path, steps=10, measurer=Measurer(certify_at=2), stop_when_certified=True)
+    port.ready = True
+    m.tick()
+    for k in range(3):
+        send_all(m, k, [1, 2, 3])
+    s = port.ended
+    assert m.finished and s["status"] == "completed" and s["failed"] is False and s["complete"] is True
+    assert s["steps"] == 3 and s["time_to_certify"] == 1.0 and s["reason"] == "certified at 1 s (stop_when_certified)"
+
+
+def test_a_full_disk_ends_the_mission_aborted_with_the_path_and_keeps_whole_lines(tmp_path, monkeypatch):
+    import errno
+    from uav_search_agent import durable_files
+    m, port, measurer, clock = mission(tmp_path, steps=10)
+    whole, metrics_fd = durable_files._write_all, m.writer._metrics.fd
+
+    def fills_up(fd, data):                       # the third metrics line meets a full disk half way
+        if fd == metrics_fd and len(m.records) >= 3:
+            durable_files.os.write(fd, data[:len(data) // 2])
+            raise OSError(errno.ENOSPC, "No space left on device")
+        whole(fd, data)
+    monkeypatch.setattr(durable_files, "_write_all", fills_up)
+    port.ready = True
+    m.tick()
+    for k in range(5):                            # it ends once the metrics thread met the full disk
+        for i in (1, 2, 3):
+            if m.admits("estimate", i, k, i):
+                m.estimate(i, k, b"e", 0.0)
+            if m.admits("plan", i, k, i) and m.admits("control", i, k, i):
+                m.plan(i, b"p", 0.0)
+                m.control(i, 0.0)
+        m.metrics.settle()
+    m.tick()
+    path = tmp_path / "metrics.jsonl"
+    s = port.ended
+    assert m.finished and s["status"] == "aborted" and s["failed"] is True
+    assert s["reason"] == f"No space left on device writing {path}"
+    assert [json.loads(line)["step"] for line in path.read_text().splitlines()] == [0, 1]
+    assert json.loads((tmp_path / "summary.json").read_text())["reason"] == s["reason"]
+    assert any("mission aborted: No space left" in line for line in port.log.lines)

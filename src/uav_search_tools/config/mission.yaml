@@ -48,6 +48,8 @@
     output_dir: ''
     publish_truth: true
     sets_steps: [-1]
+    stop_when_certified: false
+    metrics_wait: 30.0
     scenario:
       obstacle_count: 7
       obstacle_side: [40.0, 60.0]

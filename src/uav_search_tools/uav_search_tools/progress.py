@@ -67,18 +67,24 @@ class JsonlFollower:
         return [json.loads(line) for line in lines if line.strip()]
 
 
-def _seconds(v):
-    return "never" if v is None else f"{v:g} s"
-
-
 def human_summary(summary, out_dir=None):
-    """A few lines a person reads at the end of a mission."""
+    """A few lines a person reads at the end of a mission: how it ended and why,
+    the steps never measured, the UAVs absent, then the figures."""
     status = summary.get("status", "completed")
-    verdict = "FAILED" if summary.get("failed") else "ok"
+    verdict = ("FAILED" if summary.get("failed") else "ok") + (", INCOMPLETE" if summary.get("complete") is False else "")
     lines = [f"mission {status} ({verdict}): {summary.get('steps', 0)} steps, "
              f"{summary.get('simulated_time', 0):g} s simulated"]
-    lines.append(f"  targets found: {summary.get('targets_detected', 0)} of {summary.get('targets', 0)}, "
-                 f"all by {_seconds(summary.get('time_all_detected'))}")
+    if summary.get("reason"):
+        lines.append(f"  ended: {summary['reason']}")
+    if summary.get("complete") is False:
+        lines.append(f"  incomplete: {summary['unmeasured_steps']} of {summary.get('steps_flown', '?')} steps flown "
+                     f"never measured (the first: step {summary['first_unmeasured_step']}); the invariant was not "
+                     "checked on them")
+    for uav, why in sorted(summary.get("absent_uavs", {}).items(), key=lambda kv: int(kv[0])):
+        lines.append(f"  UAV {uav} absent: {why}")
+    found, targets = summary.get("targets_detected", 0), summary.get("targets", 0)
+    when = summary.get("time_all_detected")
+    lines.append(f"  targets found: {found} of {targets}" + (f", all by {when:g} s" if when is not None else ""))
     if summary.get("time_to_certify") is not None:
         lines.append(f"  region certified (unexplored area <= threshold) at {summary['time_to_certify']:g} s")
     else:

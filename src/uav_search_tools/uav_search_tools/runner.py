@@ -131,7 +131,7 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
                 writer.sets(mission.sets_record(records[-1]["step"]))
             if progress:
                 progress(records[-1], mission.steps)
-            if params.stop_when_certified and records[-1]["certified"]:
+            if params.stop_when_certified and records[-1]["certified"] or writer.failure:
                 break
         status = "completed"
     except KeyboardInterrupt:

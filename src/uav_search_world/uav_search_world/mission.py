@@ -53,7 +53,7 @@ class WorldMission:
         self.steps = int(round(p.duration / self.period))
         self.measurer = measurer
         self.metrics = MetricsWorker(self.steps, self.writer, measurer.call, port.publish_metrics, self.reject_estimate,
-                                     p.sets_steps)
+                                     p.sets_steps, fleet=self.ids)
         self.loop = StepLoop(self.ids, p.mode, p.control_timeout, p.start_timeout, clock())
         self.inputs, self.stats = StepInputs(self.ids), MissionStats(clock)
         self.log = port.get_logger()
@@ -82,6 +82,9 @@ class WorldMission:
     def tick(self):
         if self.finished:
             return
+        if self.writer.failure:
+            self.log.error(f"mission aborted: {self.writer.failure}")
+            return self.finish("aborted", self.writer.failure)
         now = self.clock()
         if not self.loop.started:
             action = self.loop.poll_start(now, self.port.agents_ready())
@@ -89,8 +92,9 @@ class WorldMission:
                 self.t_first_step = now
                 self.begin_step()
             elif action == "abort":
-                self.log.error(f"agents did not come up within start_timeout ({self.p.start_timeout} s)")
-                self.finish("aborted")
+                reason = f"agents did not come up within start_timeout ({self.p.start_timeout} s)"
+                self.log.error(reason)
+                self.finish("aborted", reason)
             return
         end = self.loop.poll(now, period_elapsed=self.p.mode == "realtime")
         if end is not None:
@@ -110,7 +114,9 @@ class WorldMission:
 
     def end_step(self, end):
         """Advance and begin the next step, then measure the step just ended:
-        the metrics are off the critical path, computed while the agents work."""
+        the metrics are off the critical path, computed while the agents work.
+        With ``stop_when_certified`` each step is measured before the next begins,
+        so the mission ends at its first certified step, as the in-process runner's."""
         if end.timed_out and end.late:
             self.log.warning(f"step {end.step}: UAV(s) {end.late} late (control, plan or estimate) after "
                               f"{self.p.control_timeout} s; a missing control keeps the previous input")
@@ -119,9 +125,14 @@ class WorldMission:
                               "waited for until they send again")
         self.stats.mark("all_in")
         self.metrics.hold(end.step, self.inputs.estimates, self.world.states)   # measured once k + 1's are in
+        if self.p.stop_when_certified:
+            self.metrics.settle(self.p.metrics_wait)
         self.world.advance(dict(self.inputs.controls))
         if self.world.step_index >= self.steps:
-            self.finish("completed")
+            self.finish("completed", f"duration reached ({self.steps} steps)")
+        elif self.p.stop_when_certified and self.metrics.certified_step is not None:
+            self.finish("completed", f"certified at {self.metrics.certified_step * self.period:g} s "
+                                     "(stop_when_certified)")
         else:
             self.begin_step()
 
@@ -163,22 +174,26 @@ class WorldMission:
             self.stats.relayed(kind, t_received)
 
     def _arrived(self, kind, uav):
-        self.loop.arrive(kind, uav)
+        if self.loop.arrive(kind, uav):
+            self.log.warning(f"UAV {uav} back from lost-link (its {kind} for step {self.loop.step} arrived): "
+                             "awaited again")
         if self.p.mode == "lockstep":
             self.tick()
 
     # --- the end ----------------------------------------------------------------------
-    def finish(self, status):
-        """End the mission: every step's metrics, then summary.json with its status."""
+    def finish(self, status, reason="", metrics_wait=None):
+        """End the mission: every step's metrics (waiting ``metrics_wait`` s at most,
+        the parameter's by default), then summary.json with its status and reason."""
         if self.finished:
             return
         self.finished = True
         self.inputs.close(self.world.step_index)
-        records = self.metrics.close()                 # every step's metrics are in
+        records = self.metrics.close(self.p.metrics_wait if metrics_wait is None else metrics_wait)
         self.measurer.close()
         wall = self.clock() - (self.t_first_step or self.loop.t_created)
         summary = mission_summary(status, records, self.scenario, self.period, wall, self.loop, self.metrics.errors,
-                                  relay_faults=self.relay.counts, mission_id=self.mission_id,
+                                  unmeasured=self.metrics.unmeasured_steps(), flown=len(self.metrics.flown),
+                                  reason=reason, relay_faults=self.relay.counts, mission_id=self.mission_id,
                                   unmeasured_estimates=self.metrics.unmeasured,
                                   **self.stats.figures(len(records) * self.period, len(self.ids)),
                                   rejections=self.rejections.summary(), usage=process_usage())

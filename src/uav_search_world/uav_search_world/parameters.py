@@ -27,6 +27,8 @@ class WorldNodeParams:
     extra_subscribers: int = 0
     sets_steps: tuple = (-1,)
     keystore: str = ""
+    stop_when_certified: bool = False
+    metrics_wait: float = 30.0
 
     def validate(self):
         in_range(self)
@@ -52,6 +54,11 @@ DOCS = {
                       -1, 2**62),
     "keystore": Doc("the mission's keystore folder (`./uavs keys create`): the world's private key (id 0), the "
                     "fleet's public keys and the mission id; the node refuses to start without it", ""),
+    "stop_when_certified": Doc("end the mission (completed) at its first certified step: every UAV measured and "
+                               "every UAV's phi(Xbar_i) <= 0.1% of the region (truth.py); each step is then measured "
+                               "before the next begins", ""),
+    "metrics_wait": Doc("longest wait at the end for the metrics of the steps flown (on a signal: at most 2 s); a "
+                        "step still unmeasured then makes the mission incomplete and failed", "s", 0.0, 3600.0),
     "link.loss": Doc("relay fault model: probability that a copy to one receiver is lost", "", 0.0, 0.999999),
     "link.max_delay": Doc("relay fault model: each copy is delivered 0..this many steps late", "steps", 0, 1000),
     "link.duplication": Doc("relay fault model: probability that a copy is delivered twice", "", 0.0, 0.999999),

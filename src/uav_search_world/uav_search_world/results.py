@@ -4,20 +4,23 @@ in-process runner.
   scenario.yaml   the scenario, written when the mission starts
   metrics.jsonl   one record per step (truth.step_metrics), flushed every step
   sets.jsonl      every UAV's sets at chosen steps (WKB hex), for figures and ``verify``
-  summary.json    written once, however the mission ended: ``status`` is
-                  completed, interrupted or aborted, ``failed`` is true unless
-                  it completed with no invariant violation
+  summary.json    written once, however the mission ended (``outcome``); its
+                  space is taken when the mission starts (durable_files.ReservedFile)
 
-Nothing measured is lost: whatever stops a mission, what it had is on disk.
+Nothing measured is lost: whatever stops a mission, what it had is on disk. A
+result file that cannot be written (a full disk, a read-only or failing one)
+ends the mission: ``failure`` is the one-line reason with the path, the files
+keep their whole lines, and the summary says ``aborted`` with that reason.
 """
-import json
 import os
 
+from uav_search_agent.durable_files import LineFile, ReservedFile, WriteFailure
 from uav_search_agent.protocol.wire import encode
 
 from .truth import summarize
 
 STATUSES = ("completed", "interrupted", "aborted")
+ABSENT_SHARE = 0.2          # a UAV without its control in more of the steps flown is named absent
 
 
 def sets_row(step, estimates):
@@ -29,60 +32,96 @@ def sets_row(step, estimates):
 
 
 def outcome(summary, status):
-    """``summary`` with its status and whether the mission failed."""
+    """``summary`` with its status and whether the mission failed: ``failed`` is
+    false only for a mission that completed (its whole duration, or until its
+    certificate), every step it flew measured, with no invariant violation."""
     if status not in STATUSES:
         raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
-    failed = status != "completed" or summary.get("invariant_violations", 0) > 0
+    failed = (status != "completed" or summary.get("invariant_violations", 0) > 0
+              or summary.get("complete") is False)
     return dict(summary, status=status, failed=failed)
 
 
-def mission_summary(status, records, scenario, period, wall, loop, metrics_errors=(), **figures):
-    """summary.json of a mission that ended with ``status``: the Fig. 5 summary of
-    its records (truth.summarize), the step loop's counts, then ``figures`` (the
-    world's other counts). A mission whose metrics failed is at best aborted."""
+def mission_summary(status, records, scenario, period, wall, loop, metrics_errors=(), unmeasured=(), flown=0,
+                    reason="", **figures):
+    """summary.json of a mission that ended with ``status`` (and why: ``reason``):
+    the Fig. 5 summary of its records (truth.summarize), the step loop's counts,
+    the steps flown but never measured (``unmeasured``: the mission is then not
+    ``complete``), the UAVs that were absent (``absent_uavs``), then ``figures``
+    (the world's other counts). A mission whose metrics failed is at best aborted."""
     summary = summarize(records, scenario, wall, period)
     summary.update({"mode": loop.mode, "missed_controls": loop.missed_controls,
                     "missed_controls_by_uav": {str(i): n for i, n in sorted(loop.missed_by_uav.items())},
-                    "control_timeouts": loop.timeouts, "lost_link": sorted(loop.lost), **figures})
+                    "control_timeouts": loop.timeouts, "lost_link": sorted(loop.lost),
+                    "lost_link_steps": {str(i): n for i, n in sorted(loop.lost_steps.items())},
+                    "absent_uavs": absent_uavs(loop, flown), "steps_flown": flown,
+                    "complete": not unmeasured, "unmeasured_steps": len(unmeasured),
+                    "first_unmeasured_step": unmeasured[0] if unmeasured else None, **figures})
     if metrics_errors:
         summary["metrics_errors"] = list(metrics_errors)
-        status = "aborted" if status == "completed" else status
-    return outcome(summary, status)
+        if status == "completed":
+            status, reason = "aborted", f"the metrics failed: {metrics_errors[0]}"
+    return outcome(dict(summary, reason=reason), status)
+
+
+def absent_uavs(loop, flown):
+    """{uav: why} of the UAVs that never sent a control in the ``flown`` steps, or were
+    without one (lost-link, late or silent) in more than ABSENT_SHARE of them."""
+    out = {}
+    for i in loop.ids:
+        missed, lost = loop.missed_by_uav.get(i, 0), loop.lost_steps.get(i, 0)
+        if flown and missed >= flown:
+            out[str(i)] = "never flew (no control)"
+        elif flown and missed > ABSENT_SHARE * flown:
+            out[str(i)] = f"no control in {missed / flown:.0%} of the steps (lost-link in {lost / flown:.0%})"
+    return out
 
 
 class ResultsWriter:
-    """Writes into ``out_dir``; with an empty ``out_dir`` it writes nothing."""
+    """Writes into ``out_dir``; with an empty ``out_dir`` it writes nothing. Its
+    set-up (the directory, the summary's space, scenario.yaml) raises ValueError
+    naming the problem: a set-up error."""
 
     def __init__(self, out_dir, scenario):
-        self.out_dir = out_dir
-        self._metrics = self._sets = None
+        self.out_dir, self.failure = out_dir, None
+        self._metrics = self._sets = self._summary = None
         if out_dir:
-            os.makedirs(out_dir, exist_ok=True)
-            scenario.save(os.path.join(out_dir, "scenario.yaml"))
-            self._metrics = open(os.path.join(out_dir, "metrics.jsonl"), "w")
+            try:
+                os.makedirs(out_dir, exist_ok=True)
+                self._summary = ReservedFile(os.path.join(out_dir, "summary.json"))
+                scenario.save(os.path.join(out_dir, "scenario.yaml"))
+                self._metrics = LineFile(os.path.join(out_dir, "metrics.jsonl"))
+            except OSError as exc:          # a set-up error: the node exits 2 with this line
+                raise ValueError(f"output_dir {out_dir}: {exc.strerror or exc}"
+                                 f"{'' if isinstance(exc, WriteFailure) else f' ({exc.filename})'}") from None
 
     def record(self, rec):
-        if self._metrics:
-            self._metrics.write(json.dumps(rec) + "\n")
-            self._metrics.flush()
+        self._append(self._metrics, rec)
 
     def sets(self, row):
-        if not self.out_dir:
+        if self.out_dir and self._sets is None:
+            self._sets = LineFile(os.path.join(self.out_dir, "sets.jsonl"))
+        self._append(self._sets, row)
+
+    def _append(self, lines, obj):
+        """One line, unless a write failed before (then nothing more is written)."""
+        if lines is None or self.failure:
             return
-        if self._sets is None:
-            self._sets = open(os.path.join(self.out_dir, "sets.jsonl"), "w")
-        self._sets.write(json.dumps(row) + "\n")
-        self._sets.flush()
+        try:
+            lines.append(obj)
+        except WriteFailure as exc:
+            self.failure = str(exc)
 
     def finish(self, summary):
-        """Write summary.json (atomically) and close the files."""
+        """Write summary.json (into its reserved space) and close the files. After
+        a write failure the summary is ``aborted``, with the failure as its reason."""
         for f in (self._metrics, self._sets):
             if f:
                 f.close()
         self._metrics = self._sets = None
-        if self.out_dir:
-            path = os.path.join(self.out_dir, "summary.json")
-            with open(path + ".tmp", "w") as f:
-                json.dump(summary, f, indent=2)
-            os.replace(path + ".tmp", path)
+        if self.failure:
+            summary = outcome(dict(summary, reason=self.failure), "aborted")
+        if self._summary:
+            self._summary.write_json(summary)
+            self._summary = None
         return summary

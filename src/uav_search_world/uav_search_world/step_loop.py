@@ -49,6 +49,7 @@ class StepLoop:
         self.lost = set()
         self.missed_controls = 0          # controls the world had to replace, every mode
         self.missed_by_uav = Counter()
+        self.lost_steps = Counter()       # steps each UAV was lost-link (not waited for)
         self.timeouts = 0                 # lockstep steps that ended on control_timeout
 
     def begin(self, step, now):
@@ -58,9 +59,12 @@ class StepLoop:
         self.deadline = now + self.control_timeout
 
     def arrive(self, kind, uav):
-        """UAV ``uav``'s ``kind`` for the current step arrived (validated by the caller)."""
+        """UAV ``uav``'s ``kind`` for the current step arrived (validated by the caller);
+        True if the UAV was lost-link: it is back, awaited again from now on."""
         self.arrived[kind].add(uav)
-        self.lost.discard(uav)            # back: awaited again from now on
+        back = uav in self.lost
+        self.lost.discard(uav)
+        return back
 
     def awaited(self):
         """The UAVs this step waits for: all at step 0, else all but the lost-link."""
@@ -93,6 +97,7 @@ class StepLoop:
         end = StepEnd(self.step, late=self.late(), missed_controls=missed, timed_out=timed_out)
         self.missed_controls += len(missed)
         self.missed_by_uav.update(missed)
+        self.lost_steps.update(self.lost)
         if timed_out and self.mode == "lockstep":
             self.timeouts += 1
         if timed_out and self.step > 0:

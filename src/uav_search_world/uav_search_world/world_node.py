@@ -35,6 +35,7 @@ from .ros.markers import world_markers
 from .ros.messages import graph_msg, metrics_msg, mission_state_msg, observation_msg, sim_time, truth_msg
 from .world_setup import load
 
+INTERRUPT_WAIT = 2.0        # s: the metrics' wait on a signal, within the launcher's grace
 TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("outbox/plan", PlannedInputs))
 
 
@@ -149,7 +150,7 @@ class WorldNode(Node):
 
     def interrupted(self):
         """A signal stopped the node: write what was measured, marked interrupted."""
-        self.core.finish("interrupted")
+        self.core.finish("interrupted", "stopped by a signal", metrics_wait=min(self.p.metrics_wait, INTERRUPT_WAIT))
         self.before_exit(timeout=0.5)
 
 
