@@ -210,3 +210,49 @@ def test_plot_commands_read_a_results_directory(short_run, tmp_path):
         r = subprocess.run([resolve("uav_search_tools", "plot"), *argv], capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
     assert all((tmp_path / f).stat().st_size > 0 for f in ("map.png", "map.svg", "curves.png", "curves.svg", "m.gif"))
+
+
+def test_stop_when_certified_ends_a_multiprocess_mission_at_the_in_process_time_to_certify(tmp_path):
+    """A 100 m x 100 m region, 2 UAVs with the cover planner: the world stops at the
+    first certified step, as the in-process runner does, with the same records."""
+    from uav_search_tools.runner import MissionParams, run
+    from uav_search_world.scenario import ScenarioParams, generate
+    sc = generate(5, ScenarioParams(region=(0.0, 0.0, 100.0, 100.0), uav_start_region=(0.0, 0.0, 100.0, 100.0),
+                                    obstacle_count=1, target_count=2, uav_count=2))
+    sc.save(str(tmp_path / "small.yaml"))
+    records, summary, _ = run(sc, MissionParams(duration=300.0, planner="cover", stop_when_certified=True))
+    out = tmp_path / "certified"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--scenario-file", str(tmp_path / "small.yaml"),
+                        "--uavs", "2", "--planner", "cover", "--duration", "300", "--stop-when-certified",
+                        "--no-figures", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr + r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "completed" and not s["failed"] and s["complete"]
+    assert s["time_to_certify"] == summary["time_to_certify"] < 300.0 and s["steps"] == len(records)
+    assert s["reason"] == f"certified at {summary['time_to_certify']:g} s (stop_when_certified)"
+    assert f"ended: {s['reason']}" in r.stdout
+    multi = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [m["unexplored_area_max"] for m in multi] == [rec["unexplored_area_max"] for rec in records]
+
+
+def test_a_file_too_large_ends_a_multiprocess_mission_with_its_reason_and_whole_lines(tmp_path):
+    """Every process of the mission may write files of 300 KiB at most (RLIMIT_FSIZE:
+    writes beyond fail, as on a full disk): the last step's sets row (~470 KB) does not
+    fit. The world ends the mission aborted, names the file, keeps every whole line,
+    and the launcher prints the reason."""
+    import resource
+    limit = 300 << 10
+
+    def small_files():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    out = tmp_path / "full"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--seed", "1", "--duration", "20", "--no-figures",
+                        "--out", str(out)], capture_output=True, text=True, timeout=600, preexec_fn=small_files)
+    assert r.returncode == 1, r.stderr + r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    reason = f"File too large writing {out / 'sets.jsonl'}"
+    assert s["status"] == "aborted" and s["failed"] and s["reason"] == reason and s["steps"] == 40
+    assert f"ended: {reason}" in r.stdout
+    assert [json.loads(line)["step"] for line in (out / "metrics.jsonl").read_text().splitlines()] == list(range(40))
+    assert (out / "sets.jsonl").read_bytes() == b""          # the partial row cut back: no half line
+    assert all(json.loads((out / f"uav{i}.stats.json").read_text())["uav"] == i for i in range(1, 5))

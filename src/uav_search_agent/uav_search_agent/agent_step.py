@@ -24,8 +24,6 @@ to broadcast, ``planned(step, state, inputs)`` the plan, whose first input is th
 control. ``clock()`` (seconds) times the deadline and the step phases; without
 one there is no deadline, and the caller ends each wait with ``expire``.
 """
-import json
-import os
 import time
 
 from uav_search_agent.percentiles import figures_ms
@@ -170,8 +168,7 @@ class AgentStep:
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
                 "rejections": rejections, "usage": process_usage()}
 
-    def save_stats(self, path, rejections):
-        """``stats`` as JSON at ``path``, replaced at once (a reader never sees half a file)."""
-        with open(path + ".tmp", "w") as f:
-            json.dump(self.stats(rejections), f, indent=2)
-        os.replace(path + ".tmp", path)
+    def save_stats(self, file, rejections):
+        """``stats`` as JSON into ``file`` (durable_files.ReservedFile: its space taken at
+        the start, replaced at once: a reader never sees half a file)."""
+        file.write_json(self.stats(rejections))

@@ -1,6 +1,7 @@
 """ros2 launch uav_search_tools mission.launch.py [preset:=paper] [uavs:=4] [seed:=1] [duration:=600.0] [planner:=mpc]
                                                  [mode:=lockstep] [output_dir:=<dir>] [record:=<bag dir>]
                                                  [rviz:=true] [params_file:=<yaml>] [keystore:=<dir>]
+                                                 [stop_when_certified:=true]
 
 The same graph as the ``start`` executable, for machines with a full ROS 2
 Jazzy install (launch and launch_ros): the world node and one agent per UAV
@@ -47,7 +48,8 @@ def _nodes(context):
     world = Node(package="uav_search_world", executable="world", name="world", exec_name="world", output="screen",
                  parameters=[*params, {"seed": int(_arg(context, "seed")), "duration": duration,
                                       "mode": _arg(context, "mode"), "scenario.uav_count": uavs, **extra,
-                                      "output_dir": _arg(context, "output_dir")}])
+                                      "output_dir": _arg(context, "output_dir"),
+                                      "stop_when_certified": _arg(context, "stop_when_certified").lower() in ("1", "true")}])
     agents = [Node(package="uav_search_agent", executable="agent", name="agent", namespace=f"uav{i}",
                    exec_name=f"uav{i}", output="screen",
                    parameters=[*params, {"uav_id": i, "fleet": fleet, **extra, "planner": _arg(context, "planner")}])
@@ -78,6 +80,8 @@ def generate_launch_description():
         DeclareLaunchArgument("output_dir", default_value="", description="where the world writes its results"),
         DeclareLaunchArgument("record", default_value="", description="rosbag2 directory to record to"),
         DeclareLaunchArgument("rviz", default_value="false", description="open RViz"),
+        DeclareLaunchArgument("stop_when_certified", default_value="false",
+                              description="end the mission at its first certified step"),
         DeclareLaunchArgument("keystore", default_value="", description="the mission's keystore (default: a new one)"),
         DeclareLaunchArgument("params_file", default_value=os.path.join(SHARE, "config", "mission.yaml"),
                               description="the parameter file of every node"),

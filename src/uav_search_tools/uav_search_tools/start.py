@@ -62,6 +62,8 @@ def build_parser(prog="start", description=__doc__):
     ap.add_argument("--link-loss", type=float, default=0.0, help="relay fault model: loss probability per copy")
     ap.add_argument("--link-delay", type=int, default=0, help="relay fault model: largest delay, steps")
     ap.add_argument("--link-duplication", type=float, default=0.0, help="relay fault model: duplication probability")
+    ap.add_argument("--stop-when-certified", action="store_true",
+                    help="end the mission (completed) at its first certified step (the world's stop_when_certified)")
     ap.add_argument("--wall-limit", type=float, default=None, metavar="S",
                     help="stop the mission (status interrupted) after S wall-clock seconds (default: no limit)")
     return ap
@@ -136,6 +138,7 @@ def _node_argv(args, params_files, out, fleet, extra):
              "-p", f"scenario.uav_count:={args.uavs}", "-p", f"output_dir:={out}",
              "-p", f"link.loss:={float(args.link_loss)}", "-p", f"link.max_delay:={args.link_delay}",
              "-p", f"link.duplication:={float(args.link_duplication)}", "-p", f"link.seed:={args.seed}", *extra,
+             "-p", f"stop_when_certified:={str(args.stop_when_certified).lower()}",
              *(["-p", f"control_timeout:={float(args.control_timeout)}"] if args.control_timeout else [])]
     model = []
     if args.scenario_file:      # world and agents search the scenario's region X_T at its altitude
@@ -181,11 +184,16 @@ def _report(out, code, t0, figures, restarts):
     summary["launcher_wall_time"] = time.monotonic() - t0
     summary["restarts"] = restarts
     summary["agents"] = _agent_stats(out)
-    if figures and summary.get("steps"):
-        from .plot import mission_figures
-        summary["figures"] = [os.path.basename(p) for p in mission_figures(out)]
-    with open(path, "w") as f:
-        json.dump(summary, f, indent=2)
+    try:                           # on a full disk the world's summary stays, and the reason is printed
+        if figures and summary.get("steps"):
+            from .plot import mission_figures
+            summary["figures"] = [os.path.basename(p) for p in mission_figures(out)]
+        with open(path + ".tmp", "w") as f:
+            json.dump(summary, f, indent=2)
+        os.replace(path + ".tmp", path)
+    except OSError as exc:
+        print(f"start: could not add the launcher's figures to {path}: {exc.strerror} (the world's summary kept)",
+              file=sys.stderr)
     print(human_summary(summary, out))
     if code == 0 and summary.get("failed"):
         code = 1

@@ -21,6 +21,7 @@ from visualization_msgs.msg import MarkerArray
 
 from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.agent_step import AgentStep
+from uav_search_agent.durable_files import ReservedFile, WriteFailure
 from uav_search_agent.mission_check import mission_differences
 from uav_search_agent.model.uav_model import uav_model
 from uav_search_agent.parameters import AGENT_DOCS, AgentNodeParams
@@ -57,6 +58,10 @@ class AgentNode(Node):
         self.rejections = RejectionLog(self.get_logger().warning)
         self.mission = self.held_observation = None     # the world's MissionState, once verified and checked
         self.done, self.exit_code = False, 0
+        try:                        # the stats' space, taken now: a full disk at the end cannot lose them
+            self.stats_file = ReservedFile(p.stats_file) if p.stats_file else None
+        except OSError as exc:
+            raise ValueError(f"stats_file: {exc.strerror}") from None
         prefix = f"uav{p.uav_id}/" if self.get_namespace() == "/" else ""
         self.pub_estimate, self.pub_plan, self.pub_control, self.pub_summary, self.pub_markers = (
             self.create_publisher(cls, prefix + topic, STEP) for cls, topic in (
@@ -184,8 +189,12 @@ class AgentNode(Node):
             self.pub_markers.publish(estimate_markers(self.uav_id, sets, est.targets, self.stamp))
 
     def before_exit(self):
-        if self.node_params.stats_file:
-            self.agent_step.save_stats(self.node_params.stats_file, self.rejections.summary())
+        stats_file, self.stats_file = self.stats_file, None
+        try:
+            if stats_file:
+                self.agent_step.save_stats(stats_file, self.rejections.summary())
+        except WriteFailure as exc:
+            self.get_logger().error(f"stats not saved: {exc}")
 
     interrupted = before_exit
 
