@@ -65,7 +65,8 @@ MODEL_DOCS = {
     "estimator.region": Doc("X_T on the ground: [min_x, min_y, max_x, max_y]; the world's scenario searches "
                             "this region", "m", -1e6, 1e6),
     "estimator.search_area": Doc("X_T as a WKT polygon or multipolygon, holes allowed, in the local ENU frame inside "
-                                 "estimator.region; empty: the region box", "m"),
+                                 "estimator.region, at most 10,000 vertices (model/area.py); empty: the region box",
+                                 "m"),
     "estimator.noise_bound": Doc("[w_i] half-widths [w1, w2] of the measurement noise (eq. 5); every Detection.box "
                                  "must be the measurement +- this", "m", 0.0, 1000.0),
     "estimator.tile_size": Doc("storage tiling of the unexplored sets (exact, a speed setting)", "m", 1.0, 10000.0),

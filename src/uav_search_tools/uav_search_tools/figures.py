@@ -1,7 +1,7 @@
 """The paper's figures for any mission (matplotlib, no ROS).
 
 map_figure: Fig. 4, the map (obstacles, targets, UAV tracks, the ground hidden
-from one UAV) and that UAV's Xbar_{i,k} (yellow) and target sets X_{i,j,k}
+from one UAV, the ground outside a search area X_T hatched) and that UAV's Xbar_{i,k} (yellow) and target sets X_{i,j,k}
 (green) at step k. curves_figure: Fig. 5, over R runs the mean and RMS band of
 phi(Xbar_k), of the cone groups L** = {1..4} and L* = {5..8}, and of phi(X_k).
 Each returns (figure, data): ``data`` holds the arrays drawn, for tests and
@@ -58,7 +58,11 @@ def _obstacles(ax, obstacles, **style):
         ax.add_patch(r)
 
 
-def _frame(ax, region, title):
+def _frame(ax, region, title, search_area=""):
+    """Axes on the region box; with a search area X_T, the ground outside it hatched."""
+    if search_area:
+        outside = shapely.box(*region).difference(shapely.from_wkt(search_area))
+        _add(ax, outside, "outside_area", facecolor="0.92", edgecolor="0.5", hatch="//", lw=0.8, zorder=0.5)
     ax.set_xlim(region[0], region[2])
     ax.set_ylim(region[1], region[3])
     ax.set_aspect("equal")
@@ -93,7 +97,8 @@ def map_figure(data, uav=1, step=None):
     content["detected"] = sorted(detected)
     left.legend(loc="upper right", fontsize=8 if len(content["tracks"]) <= 8 else 6,
                 ncol=1 if len(content["tracks"]) <= 8 else 2)
-    _frame(left, data.region, f"map at step {step} (t = {step * _period(data):g} s); hidden from UAV {uav}: dark")
+    _frame(left, data.region, f"map at step {step} (t = {step * _period(data):g} s); hidden from UAV {uav}: dark",
+           data.search_area)
     right_sets = data.sets.get(step, {}).get(uav)
     _obstacles(right, data.obstacles, facecolor="none", edgecolor="0.4")
     if right_sets is not None:
@@ -106,7 +111,7 @@ def map_figure(data, uav=1, step=None):
     for tid, x, y in data.targets:
         right.plot(x, y, ".", color="k", ms=3)
     _frame(right, data.region, f"UAV {uav}: Xbar (yellow), target sets (green)"
-           + ("" if right_sets is not None else " - sets not recorded at this step"))
+           + ("" if right_sets is not None else " - sets not recorded at this step"), data.search_area)
     fig.tight_layout()
     return fig, content
 

@@ -24,6 +24,7 @@ class MissionData:
     records: list                             # per-step metrics (truth.step_metrics)
     sets: dict = field(default_factory=dict)  # step -> uav id -> {"targets": {j: geom}, "unexplored": [geom]}
     source: str = ""
+    search_area: str = ""                     # X_T as WKT (estimator.search_area); "" = the region box
 
     def states(self, uav, until=None):
         """(n, 4) array of [x, y, z, heading] of ``uav`` for steps 0..until."""
@@ -78,7 +79,7 @@ def load_results(path):
                 for i, u in row["uavs"].items()}
     return MissionData(region=tuple(scenario.params.region), obstacles=np.asarray(scenario.obstacles, dtype=float),
                        targets=[(t.target_id, t.x, t.y) for t in scenario.targets], records=records, sets=sets,
-                       source=path)
+                       source=path, search_area=scenario.params.search_area)
 
 
 def read_jsonl(path):

@@ -1,8 +1,9 @@
 """Scenario presets: the paper's scenario and bigger fleets on bigger regions.
 
 A preset is a ROS 2 parameter file, config/presets/<name>.yaml, holding only
-the overrides of config/mission.yaml (scenario.*, estimator.region, which is the
-scenario's region, fleet and the bounds a bigger mission breaks); a ROS user loads it after mission.yaml
+the overrides of config/mission.yaml (scenario.*, estimator.region and
+estimator.search_area, which are the scenario's region X_T, fleet and the bounds
+a bigger mission breaks); a ROS user loads it after mission.yaml
 (``--params-file mission.yaml --params-file presets/<name>.yaml``). The
 launcher passes both files to every node; ``load_preset`` reads the same two
 files into the dataclasses for the in-process runner, so that both run the
@@ -18,7 +19,7 @@ from uav_search_world.parameters import on_uav_model
 from uav_search_world.scenario import ScenarioParams
 from uav_search_world.world import WorldParams
 
-PRESETS = ("paper", "8uav-600m", "16uav-1km")
+PRESETS = ("paper", "8uav-600m", "16uav-1km", "l-shape", "hole")
 DEFAULT = "paper"
 
 

@@ -164,5 +164,7 @@ def load_recording(path, sets_steps=None):
         rec["detected_target_ids"] = sorted(known & truth_ids)
     obstacles = np.array([[*o.footprint, o.height] for o in first.obstacles], dtype=float).reshape(-1, 5)
     targets = [(int(t.target_id), float(t.position.x), float(t.position.y)) for t in first.targets]
-    return dict(region=region, obstacles=obstacles, targets=targets, records=records, sets=sets, source=path)
+    search_area = json.loads(mission.uav_model).get("estimator.search_area", "") if mission is not None else ""
+    return dict(region=region, obstacles=obstacles, targets=targets, records=records, sets=sets, source=path,
+                search_area=search_area)
 

@@ -44,7 +44,8 @@ class MissionParams:
 def agent_params_for(scenario, mission):
     """Agent parameters consistent with the scenario (the region X_T) and the planner."""
     a = mission.agent
-    return replace(a, estimator=replace(a.estimator, region=tuple(scenario.params.region)), planner=mission.planner)
+    return replace(a, estimator=replace(a.estimator, region=tuple(scenario.params.region),
+                                        search_area=scenario.params.search_area), planner=mission.planner)
 
 
 class Mission:

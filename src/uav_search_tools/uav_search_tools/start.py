@@ -142,6 +142,7 @@ def _node_argv(args, params_files, out, fleet, extra):
         scenario = Scenario.load(args.scenario_file).params
         world += ["-p", f"scenario_file:={os.path.abspath(args.scenario_file)}"]
         model = ["-p", f"estimator.region:={[float(v) for v in scenario.region]}",
+                 "-p", f"estimator.search_area:='{scenario.search_area}'",
                  "-p", f"dynamics.altitude:={float(scenario.altitude)}"]
     procs = {"world": world + model}
     for i in fleet:

@@ -4,7 +4,8 @@ the scenario's, the world's and the UAV model's, each described once.
 Defaults live in the dataclasses only; ``DOCS`` says what each dotted name
 means and which values it takes (ros.params makes the descriptors, every
 ``validate()`` checks the same ranges). The scenario's region and altitude
-are the UAV model's (estimator.region, dynamics.altitude), not parameters.
+are the UAV model's (estimator.region, estimator.search_area, dynamics.altitude), not
+parameters.
 """
 from dataclasses import dataclass, replace
 
@@ -58,7 +59,9 @@ DOCS = {
     "link.reorder": Doc("relay fault model: delayed copies may overtake each other (false: FIFO per link)", ""),
     "link.seed": Doc("relay fault model: seed of the per-link draws", "", 0, 2**31 - 1),
     **BOUNDS_DOCS,
-    "scenario.region": Doc("X_T: [min_x, min_y, max_x, max_y]", "m", derived="estimator.region"),
+    "scenario.region": Doc("X_T's bounding box: [min_x, min_y, max_x, max_y]", "m", derived="estimator.region"),
+    "scenario.search_area": Doc("X_T as WKT ('' = the region box): obstacle centres, targets and UAV starts lie "
+                                "inside it", "m", derived="estimator.search_area"),
     "scenario.altitude": Doc("UAV flight altitude", "m", derived="dynamics.altitude"),
     "scenario.obstacle_count": Doc("number of box obstacles", "", 0, 1000),
     "scenario.obstacle_side": Doc("[lo, hi] of the boxes' footprint sides, uniform", "m", 0.1, 10000.0),
@@ -82,8 +85,9 @@ def in_range(params, prefix=""):
 
 
 def on_uav_model(params, model):
-    """``params`` (ScenarioParams) on the UAV model's region X_T and altitude."""
-    return replace(params, region=tuple(model.estimator.region), altitude=model.dynamics.altitude).validate()
+    """``params`` (ScenarioParams) on the UAV model's region X_T (box and area) and altitude."""
+    return replace(params, region=tuple(model.estimator.region), search_area=model.estimator.search_area,
+                   altitude=model.dynamics.altitude).validate()
 
 
 def mission_world(p, scenario_params, world_params, model, bounds):
@@ -96,10 +100,11 @@ def mission_world(p, scenario_params, world_params, model, bounds):
     if p.scenario_file:
         scenario = Scenario.load(p.scenario_file)
         want = on_uav_model(scenario.params, model)
-        for name in ("region", "altitude"):
+        for name, model_name in (("region", "estimator.region"), ("search_area", "estimator.search_area"),
+                                 ("altitude", "dynamics.altitude")):
             if getattr(scenario.params, name) != getattr(want, name):
-                raise ValueError(f"{p.scenario_file}: the scenario's {name} {getattr(scenario.params, name)} is not "
-                                 f"the UAV model's {getattr(want, name)} (estimator.region, dynamics.altitude)")
+                raise ValueError(f"{p.scenario_file}: the scenario's {name} {getattr(scenario.params, name)!r} is "
+                                 f"not the UAV model's {getattr(want, name)!r} ({model_name})")
     else:
         scenario = generate(p.seed, on_uav_model(scenario_params, model), model.seeker)
     if len(scenario.targets) > bounds.max_targets or any(t.target_id > bounds.max_target_id for t in scenario.targets):

@@ -98,8 +98,9 @@ class WorldNode(Node):
             m = observation_msg(obs, s.neighbours[i], s.footprints[i], self.core.world.noise_bound, stamp)
             self.pub[(i, "observation")].publish(signed_bytes_of(m, "observation", s.step, self.signer))
         if self.pub_markers.get_subscription_count() > 0:          # RViz, only while someone looks
-            self.pub_markers.publish(world_markers(self.scenario.obstacles, [(t.target_id, t.x, t.y) for t in
-                                                                    self.scenario.targets], s.states, s.footprints, stamp))
+            targets = [(t.target_id, t.x, t.y) for t in self.scenario.targets]
+            self.pub_markers.publish(world_markers(self.scenario.obstacles, targets, s.states, s.footprints, stamp,
+                                                   self.scenario.params.area()))
 
     def relay(self, copies):
         for r, (kind, raw) in copies:

@@ -1,7 +1,8 @@
 """Distributed set-membership estimator of one UAV, paper Sec. III-IV.
 
 Holds the target list L_i with set estimates X_{i,j} (shapely polygons) and
-the unexplored sets Xbar_{i,l}, l = 1..L (exact, stored tiled: see tiles.py).
+the unexplored sets Xbar_{i,l}, l = 1..L (exact, stored tiled: see tiles.py),
+each X_T at first (model/area.py: the box estimator.region or a polygon in it).
 The only approximation, ``polygons.outer_simplify``, only ever grows a set.
 
 Invariant (DESIGN.md): for every true target t, either t is in L_i and
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 import shapely
 from shapely.geometry import box
 
+from uav_search_agent.model.area import search_area
 from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_agent.model.uav_model import EstimatorParams
@@ -31,10 +33,10 @@ class SetMembershipEstimator:
         self.params = params.validate()
         self.cone_count = cone_count
         self.tiling = Tiling(params.region, params.tile_size)
-        self.unexplored = TiledSets.full(self.tiling, cone_count, max_vertices=params.max_vertices,
-                                         tolerance=params.simplify_tolerance)
+        self._region = search_area(params)                          # X_T, holds every target
+        self.unexplored = TiledSets.full(self.tiling, cone_count, self._region if params.search_area else None,
+                                         max_vertices=params.max_vertices, tolerance=params.simplify_tolerance)
         self.targets = {}
-        self._region = box(*params.region)                         # X_T, holds every target
 
     # --- measurements, Sec. IV-A -------------------------------------------------
     def measurement_box(self, measurement):

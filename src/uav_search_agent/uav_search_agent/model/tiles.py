@@ -63,9 +63,17 @@ class TiledSets:
         self.max_vertices, self.tolerance = max_vertices, tolerance
 
     @classmethod
-    def full(cls, tiling, count, **kw):
-        """Every S_l equal to the whole region (X_T)."""
-        return cls(tiling, np.tile(tiling.boxes, (count, 1)), **kw)
+    def full(cls, tiling, count, area=None, **kw):
+        """Every S_l equal to X_T: the whole box, or ``area`` (a polygon in it) tiled:
+        a tile inside it keeps its box, one outside it is empty (exact)."""
+        pieces = tiling.boxes
+        if area is not None:
+            inside = shapely.covers(area, tiling.boxes)
+            pieces = np.where(inside, tiling.boxes, EMPTY)
+            cut = np.flatnonzero(~inside)
+            pieces[cut] = [polygonal(g) for g in shapely.intersection(tiling.boxes[cut], area)]
+            pieces[cut] = shapely.normalize(pieces[cut])
+        return cls(tiling, np.tile(pieces, (count, 1)), **kw)
 
     def __len__(self):
         return self.pieces.shape[0]

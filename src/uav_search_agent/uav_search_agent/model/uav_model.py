@@ -7,6 +7,7 @@ compares an agent's with the world's.
 """
 from dataclasses import dataclass, field
 
+from uav_search_agent.model.area import area_problem
 from uav_search_agent.model.dynamics import DynamicsParams
 from uav_search_agent.model.seeker import SeekerParams
 from uav_search_agent.parameters import in_range
@@ -28,6 +29,9 @@ class EstimatorParams:
             raise ValueError(f"estimator.region must be (x0, y0, x1, y1) with x0 < x1, y0 < y1, got {self.region!r}")
         if len(self.noise_bound) != 2:
             raise ValueError(f"estimator.noise_bound must be two numbers [w1, w2], got {self.noise_bound!r}")
+        problem = self.search_area and area_problem(self.search_area, self.region)
+        if problem:
+            raise ValueError(f"estimator.search_area {problem}")
         return self
 
 
