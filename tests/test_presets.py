@@ -16,7 +16,8 @@ from test_launcher import KEYS, read_jsonl
 from test_ros_run import resolve
 
 PAPER_AREA = 300.0 * 300.0          # the paper's 7 obstacles and 10 targets on 90,000 m^2
-ALLOWED = ("scenario.", "estimator.region", "bounds.", "fleet", "wait_timeout", "control_timeout", "start_timeout")
+ALLOWED = ("scenario.", "estimator.region", "estimator.search_area", "bounds.", "fleet", "wait_timeout",
+           "control_timeout", "start_timeout")
 
 
 def _area(region):
@@ -47,6 +48,18 @@ def test_preset_keeps_the_papers_densities_and_uav_model(name, uavs, side):
         (paper.agent.seeker, paper.agent.dynamics, paper.agent.estimator.noise_bound, paper.world)
 
 
+@pytest.mark.parametrize("name, area", [("l-shape", 67500.0), ("hole", 80000.0)])
+def test_a_polygon_preset_keeps_the_papers_densities_on_its_area(name, area):
+    """X_T a polygon in the paper's box: the counts scale with X_T's area, the rest is the paper's."""
+    p, paper = load_preset(name), load_preset("paper")
+    assert p.scenario.search_area == p.agent.estimator.search_area and p.scenario.area().area == area
+    assert p.scenario.region == paper.scenario.region and p.uav_count == 4
+    scale = area / PAPER_AREA
+    assert p.scenario.obstacle_count == round(paper.scenario.obstacle_count * scale)
+    assert p.scenario.target_count == round(paper.scenario.target_count * scale)
+    assert (p.agent.seeker, p.agent.dynamics, p.world) == (paper.agent.seeker, paper.agent.dynamics, paper.world)
+
+
 def test_an_unknown_preset_is_refused_by_name():
     with pytest.raises(ValueError, match="unknown preset 'huge'"):
         load_preset("huge")
@@ -57,8 +70,7 @@ def test_preset_generates_valid_scenarios_the_world_accepts(name):
     from uav_search_world.parameters import WorldNodeParams, mission_world
     from uav_search_tools.runner import preset_scenario
     p = load_preset(name)
-    x0, y0, x1, y1 = p.scenario.region
-    region = shapely.box(x0, y0, x1, y1)
+    region = p.scenario.area()                     # X_T: the region box, or the preset's polygon
     for seed in (1, 2):
         sc = preset_scenario(p, seed)
         assert len(sc.obstacles) == p.scenario.obstacle_count and len(sc.targets) == p.scenario.target_count
@@ -75,7 +87,7 @@ def test_preset_generates_valid_scenarios_the_world_accepts(name):
         assert world.uav_ids == list(p.fleet) and np.array_equal(world_sc.obstacles, sc.obstacles)
 
 
-@pytest.mark.parametrize("name", ["8uav-600m", "16uav-1km"])
+@pytest.mark.parametrize("name", ["8uav-600m", "16uav-1km", "hole"])
 def test_nodes_read_the_preset_file_as_the_in_process_runner_does(ros_context, tmp_path, name):
     """rcl parses mission.yaml then the preset (--params-file twice): the world draws the
     runner's scenario, the agents learn the fleet and the bounds from the file."""
