@@ -1,6 +1,7 @@
 """World model: line of sight, assumption (10), scenarios, detections, communication."""
 
 import numpy as np
+import shapely
 
 from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams, reach
@@ -102,3 +103,17 @@ def test_detections_are_inside_the_noise_box_and_deterministic():
     far = Scenario(1, ScenarioParams(), np.zeros((0, 5)), [],
                    [(1, UavState(0.0, 0.0)), (2, UavState(250.0, 250.0))])
     assert World(far, WorldParams(comm_range=200.0)).links() == []
+
+
+def test_world_markers_draw_the_search_area_with_its_holes():
+    """RViz: the boundary of X_T, outer ring and hole, one LINE_LIST segment per edge."""
+    from builtin_interfaces.msg import Time
+    from visualization_msgs.msg import Marker
+    from uav_search_world.ros.markers import world_markers
+    area = shapely.from_wkt("POLYGON ((0 0, 300 0, 300 300, 0 300, 0 0), "
+                            "(100 100, 100 200, 200 200, 200 100, 100 100))")
+    out = world_markers(np.zeros((0, 5)), [], {}, {}, Time(), area)
+    (m,) = [m for m in out.markers if m.ns == "search_area"]
+    assert m.type == Marker.LINE_LIST and len(m.points) == 2 * 8
+    assert {(p.x, p.y) for p in m.points} >= {(100.0, 100.0), (300.0, 300.0)}
+    assert not [m for m in world_markers(np.zeros((0, 5)), [], {}, {}, Time()).markers if m.ns == "search_area"]
