@@ -117,6 +117,10 @@ def test_a_scenario_file_carries_its_area_and_the_world_checks_it(tmp_path):
     holed = replace(model, estimator=replace(model.estimator, search_area=HOLE))
     scenario, _ = mission_world(node, ScenarioParams(), WorldParams(), holed, MessageBounds())
     assert scenario.params.search_area == HOLE
+    scenario.targets[1].x, scenario.targets[1].y = 150.0, 150.0             # in the hole: outside X_T
+    scenario.save(path)
+    with pytest.raises(ValueError, match=r"^targets \[2\] of the scenario lie outside X_T"):
+        mission_world(node, ScenarioParams(), WorldParams(), holed, MessageBounds())
 
 
 def _polygon_scenario(seed, wkt, region=(0.0, 0.0, 300.0, 300.0), **kw):

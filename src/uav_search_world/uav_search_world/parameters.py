@@ -93,8 +93,9 @@ def on_uav_model(params, model):
 def mission_world(p, scenario_params, world_params, model, bounds):
     """The scenario (from p.scenario_file, or generated from p.seed on the UAV
     model's region and altitude) and its World, refusing what would break the
-    guarantee or reject honest messages: a scenario file of another region or
-    altitude than the UAV model's, bounds below the scenario's targets."""
+    guarantee or reject honest messages: a scenario file of another region, area or
+    altitude than the UAV model's or with targets outside X_T, bounds below the
+    scenario's targets."""
     from .scenario import Scenario, generate
     from .world import World
     if p.scenario_file:
@@ -109,4 +110,14 @@ def mission_world(p, scenario_params, world_params, model, bounds):
         scenario = generate(p.seed, on_uav_model(scenario_params, model), model.seeker)
     if len(scenario.targets) > bounds.max_targets or any(t.target_id > bounds.max_target_id for t in scenario.targets):
         raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
+    outside = _targets_outside(scenario)
+    if outside:
+        raise ValueError(f"targets {outside} of the scenario lie outside X_T (estimator.search_area or region)")
     return scenario, World(scenario, world_params, model.seeker, model.dynamics, model.estimator.noise_bound)
+
+
+def _targets_outside(scenario):
+    """Ids of the scenario's targets not in X_T (every target must be: Sec. II)."""
+    import shapely
+    area = scenario.params.area()
+    return [t.target_id for t in scenario.targets if not area.covers(shapely.Point(t.x, t.y))]

@@ -9,6 +9,9 @@ a partial one. ``apply`` applies a delta to the sender's mirror
 (estimate_delta: a mirror holding the sender's state at a step >= the base
 rebuilds the sender's exact state; over a gap only the pieces sent, with whole
 tiles elsewhere, a superset of the sender's estimate, so fusion stays sound).
+Sets are checked against the region box (wire.check_members), not clipped to a
+search area X_T: fusion intersects them with the receiver's own sets, which lie
+in X_T, so their part outside it never enters (docs/model.md, "The region X_T").
 """
 import numpy as np
 
