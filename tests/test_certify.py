@@ -34,7 +34,7 @@ def test_time_to_certify_on_a_hand_made_mission():
     assert time_to_certify(recs, 90.0) == (1.5, 2.5)     # the max over UAVs decides, not the mean
     assert time_to_certify(recs[:5], 90.0) == (1.5, None)
     assert time_to_certify(recs[:3], 90.0) == (None, None)
-    scenario = SimpleNamespace(seed=1, targets=[], params=SimpleNamespace(region=REGION))
+    scenario = SimpleNamespace(seed=1, targets=[], params=SimpleNamespace(region=REGION, search_area=""))
     s = summarize(recs, scenario, wall=1.0, period=0.5)
     assert s["certify_threshold_m2"] == pytest.approx(90.0)
     assert (s["time_to_certify"], s["time_to_certify_exact"]) == (1.5, 2.5)
@@ -51,10 +51,11 @@ def test_step_metrics_carry_the_max_over_uavs_and_the_certificate():
     def estimate(side):
         sets = [box(0, 0, side, side) if side else shapely.Polygon()] * 8
         return Estimate(targets={}, unexplored=tiled(tiling, sets))
-    rec = step_metrics(3, 0.5, [estimate(9.0), estimate(100.0)], [1, 2], [])
+    limit = 0.001 * 300.0 * 300.0
+    rec = step_metrics(3, 0.5, [estimate(9.0), estimate(100.0)], [1, 2], [], threshold=limit)
     assert rec["unexplored_area_max"] == pytest.approx(10000.0) and rec["unexplored_area"] == pytest.approx(5040.5)
     assert rec["certified"] is False
-    rec = step_metrics(3, 0.5, [estimate(9.0), estimate(0.0)], [1, 2], [])
+    rec = step_metrics(3, 0.5, [estimate(9.0), estimate(0.0)], [1, 2], [], threshold=limit)
     assert rec["unexplored_area_max"] == pytest.approx(81.0) and rec["certified"] is True
 
 
@@ -159,3 +160,11 @@ def test_cover_discounts_what_a_neighbours_plan_will_see():
     cols = np.nonzero(seen.any(axis=(0, 1)))[0]
     x = p.raster.x0 + (cols + 0.5) * p.raster.cell
     assert x.max() == 297.5          # then straight on, past the plan's end, to the far border
+
+
+def test_the_certificate_threshold_is_a_share_of_the_area_searched():
+    from uav_search_world.scenario import ScenarioParams
+    from uav_search_world.truth import certify_threshold
+    l_shape = "POLYGON ((0 0, 300 0, 300 150, 150 150, 150 300, 0 300, 0 0))"
+    assert certify_threshold(ScenarioParams(region=REGION)) == pytest.approx(90.0)
+    assert certify_threshold(ScenarioParams(region=REGION, search_area=l_shape)) == pytest.approx(67.5)

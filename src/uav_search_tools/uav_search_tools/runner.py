@@ -26,7 +26,7 @@ from uav_search_agent.agent_step import AgentStep
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
-from uav_search_world.truth import step_metrics, summarize
+from uav_search_world.truth import certify_threshold, step_metrics, summarize
 from uav_search_world.world import World, WorldParams
 
 
@@ -107,7 +107,7 @@ class Mission:
         ids = sorted(shared)
         return step_metrics(k, self.period, [shared[i] for i in ids], ids, self.scenario.targets,
                             self.params.check_invariant, [self.union_caches.setdefault(i, {}) for i in ids],
-                            dict(self.world.states))
+                            dict(self.world.states), certify_threshold(self.scenario.params))
 
     def sets_record(self, k):
         """Every UAV's sets after step k (after fusion), for figures and the independent checker."""

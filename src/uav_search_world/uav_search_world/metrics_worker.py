@@ -16,7 +16,7 @@ from uav_search_agent.model.uav_model import EstimatorParams
 from uav_search_agent.protocol.message_bounds import MessageBounds
 
 from .results import sets_row
-from .truth import step_metrics
+from .truth import certify_threshold, step_metrics
 
 
 class MetricsSetup(NamedTuple):
@@ -35,7 +35,7 @@ def measure_step(k, period, decoded, scenario, caches, states, with_sets):
         return None, None
     ids = sorted(decoded)
     rec = step_metrics(k, period, [decoded[i] for i in ids], ids, scenario.targets, True,
-                       [caches.setdefault(i, {}) for i in ids], states)
+                       [caches.setdefault(i, {}) for i in ids], states, certify_threshold(scenario.params))
     return rec, sets_row(k, decoded) if with_sets else None
 
 

@@ -4,7 +4,7 @@ and the certificate.
 Only monitors, tests and the runner use this; agents never see it. The
 certificate is what a user can know without ground truth: the fleet is
 certified at step k when every UAV's phi(Xbar_i) is at most CERTIFY_FRACTION
-of the region (then, up to that area, every target is in every UAV's list);
+of X_T (then, up to that area, every target is in every UAV's list);
 the exact certificate, phi(Xbar_i) = 0 for every UAV, is reported beside it.
 """
 from dataclasses import dataclass
@@ -12,7 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-CERTIFY_FRACTION = 0.001              # of the region's area: the time-to-certify threshold
+from uav_search_agent.model.area import search_area
+
+CERTIFY_FRACTION = 0.001              # of the area of X_T: the time-to-certify threshold
 CHECKPOINTS = (150.0, 300.0, 600.0)   # s: phi(Xbar) reported at these times
 
 
@@ -79,13 +81,14 @@ def _target_set_area(estimate, cache=None):
     return area
 
 
-def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None, states=None):
+def step_metrics(k, period, estimates, ids, targets, check_invariant=True, caches=None, states=None, threshold=0.0):
     """The per-step record shared by the in-process runner and the world node.
+    ``threshold``: the certificate's, m^2 (certify_threshold; 0: the exact one).
     ``states``: each UAV's state at step k, kept as [x, y, z, heading] for
     the tracks of the map figure and the animation."""
     rec = {"step": k, "time": k * period}
     rec.update(fig5_metrics(estimates, caches))
-    rec["certified"] = bool(estimates) and rec["unexplored_area_max"] <= certify_threshold(estimates[0])
+    rec["certified"] = bool(estimates) and rec["unexplored_area_max"] <= threshold
     known = set()
     for e in estimates:
         known |= set(e.targets)
@@ -100,10 +103,10 @@ def step_metrics(k, period, estimates, ids, targets, check_invariant=True, cache
     return rec
 
 
-def certify_threshold(estimate):
-    """CERTIFY_FRACTION of the area of the region the estimate's sets tile, m^2."""
-    x0, y0, x1, y1 = estimate.unexplored.tiling.region
-    return CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
+def certify_threshold(params):
+    """CERTIFY_FRACTION of the area of X_T, m^2; ``params``: the ScenarioParams
+    (or EstimatorParams) naming X_T (region, search_area)."""
+    return CERTIFY_FRACTION * search_area(params).area
 
 
 def time_to_certify(records, threshold):
@@ -128,8 +131,7 @@ def area_at(records, t, period):
 def summarize(records, scenario, wall, period):
     """Mission summary: detection times, the certificate, area left, compute time."""
     n_targets = len(scenario.targets)
-    x0, y0, x1, y1 = scenario.params.region
-    threshold = CERTIFY_FRACTION * (x1 - x0) * (y1 - y0)
+    threshold = certify_threshold(scenario.params)
     certify, certify_exact = time_to_certify(records, threshold)
 
     def first(pred):
