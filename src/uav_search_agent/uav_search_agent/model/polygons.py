@@ -12,6 +12,7 @@ from shapely.geometry import GeometryCollection, MultiPolygon, Polygon
 
 EMPTY = Polygon()
 POLYGONAL_TYPES = (3, 6)  # shapely (and WKB) type ids: Polygon, MultiPolygon
+AREA_TOLERANCE = 1e-6     # m^2: a set difference no larger than this is float rounding ("inside")
 
 
 def polygonal(geom):
@@ -59,6 +60,27 @@ def outer_simplify(geom, max_vertices, tolerance):
     if out.is_empty or not out.covers(geom) or vertex_count(out) >= vertex_count(geom):
         return geom
     return out
+
+
+def inside(a, b):
+    """a is inside b up to float rounding: phi(a minus b) <= AREA_TOLERANCE (element-wise)."""
+    return shapely.area(shapely.difference(a, b)) <= AREA_TOLERANCE
+
+
+def within_previous(simplified, previous, max_vertices):
+    """The simplified piece if it lies inside the previous one; else its part inside
+    ``previous`` if that fits ``max_vertices``; else ``previous`` itself.
+
+    Both operands contain the exact piece P the simplification was made of (P is
+    previous cap O after fusion, previous minus F after observation), so each choice
+    still contains P (clipping is the same float operation as the exact fusion) and
+    none lies outside ``previous``: the set never grows, whatever the links
+    delivered (Xbar_{i,l}(k+1) subset Xbar_{i,l}(k)).
+    """
+    if inside(simplified, previous):
+        return simplified
+    clipped = polygonal(simplified.intersection(previous))
+    return clipped if vertex_count(clipped) <= max_vertices else previous
 
 
 def plain(values):

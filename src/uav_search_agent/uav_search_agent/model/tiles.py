@@ -12,7 +12,7 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, outer_simplify, polygonal, vertex_count
+from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, outer_simplify, polygonal, vertex_count, within_previous
 
 
 class Tiling:
@@ -123,17 +123,20 @@ class TiledSets:
         out[:] = [memo.get(key) for key in keys]
         todo = np.array([k for k, g in enumerate(out) if g is None], dtype=int)
         if len(todo):
-            out[todo] = self._tidy(shapely.intersection(mine[todo], theirs[todo]), cols[todo])
+            out[todo] = self._tidy(shapely.intersection(mine[todo], theirs[todo]), cols[todo], mine[todo])
             if len(memo) + len(todo) > self.tiling.INTERSECTIONS_LIMIT:
                 memo.clear()
             memo.update((keys[k], out[k]) for k in todo)
         return out
 
     def _store(self, rows, cols, results):
-        self.pieces[rows, cols] = self._tidy(results, cols)
+        self.pieces[rows, cols] = self._tidy(results, cols, self.pieces[rows, cols])
 
-    def _tidy(self, geoms, cols):
-        """Polygonal part, sound outer simplification above the vertex cap, normal form."""
+    def _tidy(self, geoms, cols, previous):
+        """Polygonal part, sound outer simplification above the vertex cap, normal form.
+
+        geoms[k] was made from previous[k] (a subset of it); a simplified piece is
+        kept inside previous[k] (polygons.within_previous), so pieces only shrink."""
         geoms = np.asarray(geoms, dtype=object)
         types = shapely.get_type_id(geoms)
         polygonal_type = np.logical_or.reduce([types == t for t in POLYGONAL_TYPES])
@@ -144,7 +147,8 @@ class TiledSets:
         for k in big:
             tile = self.tiling.boxes[cols[k]]
             grown = outer_simplify(geoms[k], self.max_vertices, self.tolerance)
-            geoms[k] = polygonal(grown.intersection(tile)) if grown is not geoms[k] else geoms[k]
+            if grown is not geoms[k]:
+                geoms[k] = within_previous(polygonal(grown.intersection(tile)), previous[k], self.max_vertices)
         return shapely.normalize(geoms)
 
     # --- queries -----------------------------------------------------------------
