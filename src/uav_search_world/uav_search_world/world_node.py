@@ -143,9 +143,11 @@ class WorldNode(Node):
 
     # --- the end ----------------------------------------------------------------------
     def before_exit(self, timeout=2.0):
-        """Until every subscriber (a recorder, the agents) acknowledged the last messages."""
+        """Until every subscriber (a recorder, the agents) acknowledged the last messages,
+        for at most ``timeout`` s in all (subscribers that are gone never acknowledge)."""
+        deadline = time.monotonic() + timeout
         for pub in self.publishers:
-            pub.wait_for_all_acked(Duration(seconds=timeout))
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
     def interrupted(self):
         """A signal stopped the node: write what was measured, marked interrupted."""

@@ -196,7 +196,7 @@ def refuse_if(problem):
 
 
 def main(args=None):
-    return run(AgentNode, "uav_search_agent", args=args)
+    return run(AgentNode, "uav_search_agent", args=args, stop_mid_callback=True)
 
 
 if __name__ == "__main__":
