@@ -2,6 +2,7 @@
 dataclasses) and descriptions (the DOCS tables), so that it never disagrees
 with the nodes. ``parameters-doc > docs/parameters.md`` rewrites it; a test
 checks that it is up to date."""
+import argparse
 import sys
 
 from uav_search_agent.agent import AgentParams
@@ -83,6 +84,7 @@ def markdown():
 
 
 def main(argv=None):
+    argparse.ArgumentParser(prog="parameters-doc", description=__doc__).parse_args(argv)
     sys.stdout.write(markdown())
     return 0
 

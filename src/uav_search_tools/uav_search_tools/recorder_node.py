@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from uav_search_agent.params_io import build
-from uav_search_agent.ros.main import run
+from uav_search_agent.ros.main import help_front, run
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import latched, monitor
 from uav_search_msgs.msg import CommunicationGraph
@@ -23,7 +23,12 @@ from uav_search_msgs.msg import CommunicationGraph
 from . import recording
 from .parameters import RECORDER_DOCS, RecorderParams
 
-QOS = monitor(1000)
+
+
+def subscription_qos(topic, steps):
+    """The QoS the recorder subscribes with: latched where the world latches (recording.LATCHED)."""
+    is_latched, depth = recording.durability(topic, steps)
+    return latched(depth) if is_latched else monitor(depth)
 
 
 def message_class(msgtype):
@@ -46,10 +51,11 @@ class RecorderNode(Node):
         self.connections = {}
         self.finished = False
         for topic, msgtype in recording.mission_topics(self.fleet):
-            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+            self.connections[topic] = self.writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=recording.offered_qos(topic, self.steps))
             self.create_subscription(message_class(msgtype), topic,
                                      lambda raw, topic=topic: self.on_message(topic, raw),
-                                     latched() if topic == recording.MISSION_TOPIC[0] else QOS, raw=True)
+                                     subscription_qos(topic, self.steps), raw=True)
         self.get_logger().info(f"recording {len(self.connections)} topics to {self.output} ({p.storage})")
 
     def on_message(self, topic, raw):
@@ -92,6 +98,7 @@ class RecorderNode(Node):
 
 
 def main(args=None):
+    help_front("record", __doc__, RecorderParams(), RECORDER_DOCS, args)
     return run(RecorderNode, "uav_search_tools", args=args)
 
 

@@ -5,7 +5,13 @@ What a mission publishes, topic by topic, and how many messages a complete
 recording holds: every per-step topic one message per step; each UAV's inbox
 one message per neighbour per step (the communication graph says who); the
 world's latched mission state (MISSION_TOPIC: its UAV model gives the
-estimator parameters the estimates are decoded with) once or twice.
+estimator parameters the estimates are decoded with) once or twice. Each UAV's
+readable summary (UAV_READABLE_TOPICS) is recorded too but not counted: a UAV
+publishes it only once someone subscribes.
+
+LATCHED: the topics the world publishes transient local, with their history
+depth; a recording offers them so (offered_qos_profiles in metadata.yaml), so
+that ``ros2 bag play`` latches them again for late subscribers.
 """
 import glob
 import json
@@ -24,16 +30,39 @@ UAV_TOPICS = (("observation", "uav_search_msgs/msg/Observation"),
               ("outbox/plan", "uav_search_msgs/msg/PlannedInputs"),
               ("inbox/estimate", "uav_search_msgs/msg/SharedEstimate"),
               ("inbox/plan", "uav_search_msgs/msg/PlannedInputs"))
+UAV_READABLE_TOPICS = (("estimate_summary", "uav_search_msgs/msg/EstimateSummary"),)
 MISSION_TOPIC = ("/world/mission", "uav_search_msgs/msg/MissionState")     # latched: subscribe with ros.qos.latched
+LATCHED = {MISSION_TOPIC[0]: 1, "/world/metrics": None}   # topic -> history depth; None: the mission's steps
+STEP_DEPTH = 1000                                          # the history depth of every other topic
 MARKER_TYPE = "visualization_msgs/msg/MarkerArray"
 
 
 def mission_topics(fleet, markers=True):
     """[(topic, type)] of a mission with UAVs ``fleet``."""
-    out = list(WORLD_TOPICS) + [MISSION_TOPIC] + [(f"/uav{i}/{name}", t) for i in fleet for name, t in UAV_TOPICS]
+    out = list(WORLD_TOPICS) + [MISSION_TOPIC] + [(f"/uav{i}/{name}", t) for i in fleet
+                                                  for name, t in UAV_TOPICS + UAV_READABLE_TOPICS]
     if markers:
         out += [("/world/markers", MARKER_TYPE)] + [(f"/uav{i}/markers", MARKER_TYPE) for i in fleet]
     return out
+
+
+def durability(topic, steps):
+    """(latched, history depth) the recorder subscribes to ``topic`` with, and offers it
+    with in the recording; ``steps``: the mission's length (0: unknown)."""
+    if topic not in LATCHED:
+        return False, STEP_DEPTH
+    return True, LATCHED[topic] or max(1, steps or STEP_DEPTH)
+
+
+def offered_qos(topic, steps):
+    """[rosbags Qos] of ``topic`` for the recording's metadata: reliable, keep last,
+    transient local for the LATCHED topics, volatile for the others."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    latched, depth = durability(topic, steps)
+    forever = QosTime(9223372036, 854775807)              # rmw's "infinite" duration, as ros2 bag writes it
+    return [Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE,
+                QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+                forever, forever, QosLiveliness.AUTOMATIC, forever, False)]
 
 
 def expected_counts(fleet, steps, degrees, truth=True):

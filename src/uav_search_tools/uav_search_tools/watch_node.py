@@ -11,9 +11,13 @@ the ground truth; under the table, the world's Fig. 5 metrics and certificate.
 Parameters: ``fleet`` (UAV ids), ``rate`` (refreshes per second, wall time),
 ``check_invariant`` (decode every estimate, rebuilding each UAV's whole state with the
 estimator parameters of the world's MissionState), ``clear`` (redraw in place with ANSI codes).
+With no world heard for NO_WORLD_HINT_S, a line under the table says so and
+names the ROS_DOMAIN_ID it listens on (the usual cause: another domain).
 """
 import json
+import os
 import sys
+import time
 from types import SimpleNamespace
 
 from rclpy.node import Node
@@ -21,7 +25,7 @@ from rclpy.node import Node
 from uav_search_agent.params_io import build
 from uav_search_agent.estimation.stream import EstimateStream, estimator_of_model
 from uav_search_agent.protocol.wire import MessageError
-from uav_search_agent.ros.main import run
+from uav_search_agent.ros.main import help_front, run
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import latched, monitor
 from uav_search_msgs.msg import CommunicationGraph, GroundTruth, MissionMetrics, MissionState, SharedEstimate
@@ -30,9 +34,18 @@ from uav_search_world.truth import CERTIFY_FRACTION, invariant_violations
 from .parameters import WATCH_DOCS, WatchParams
 
 QOS = monitor(10)
+NO_WORLD_HINT_S = 5.0       # s of wall time without any world message before the hint
 
 
 RED, RESET = "\x1b[31m", "\x1b[0m"
+
+
+def no_world_hint(silent_s, domain):
+    """The line shown while no world has been heard for ``silent_s`` s, else None."""
+    if silent_s < NO_WORLD_HINT_S:
+        return None
+    return (f"no world heard for {silent_s:.0f} s on ROS_DOMAIN_ID={domain or 0}: is the mission running, "
+            f"on this domain? (set ROS_DOMAIN_ID to the launcher's)")
 
 
 def render(rows, metrics=None, colour=False):
@@ -68,14 +81,23 @@ class WatchNode(Node):
         self.estimator = self.stream = None     # the mission's EstimatorParams, once its MissionState is heard
         self.whole = {}                 # UAV -> its whole Estimate at its latest step, or None (a gap)
         self.early = []                 # (UAV, estimate) heard before the mission state
+        self.started, self.world_heard = time.monotonic(), False
         for i in self.fleet:
             self.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
                                      lambda m, i=i: self.on_estimate(i, m), QOS)
-        self.create_subscription(CommunicationGraph, "/world/communication_graph", self.on_graph, QOS)
-        self.create_subscription(GroundTruth, "/world/ground_truth", self.on_truth, QOS)
-        self.create_subscription(MissionState, "/world/mission", self.on_mission, latched())
-        self.create_subscription(MissionMetrics, "/world/metrics", lambda m: setattr(self, "metrics", m), QOS)
+        for cls, topic, cb, qos in ((CommunicationGraph, "/world/communication_graph", self.on_graph, QOS),
+                                    (GroundTruth, "/world/ground_truth", self.on_truth, QOS),
+                                    (MissionState, "/world/mission", self.on_mission, latched()),
+                                    (MissionMetrics, "/world/metrics", self.on_metrics, QOS)):
+            self.create_subscription(cls, topic, lambda m, cb=cb: self.on_world(cb, m), qos)
         self.timer = self.create_timer(1.0 / p.rate, self.refresh)
+
+    def on_world(self, callback, m):
+        self.world_heard = True
+        callback(m)
+
+    def on_metrics(self, m):
+        self.metrics = m
 
     def on_graph(self, g):
         nb = {i: [] for i in g.uav_ids}
@@ -153,11 +175,15 @@ class WatchNode(Node):
 
     def refresh(self):
         text = render(self.rows(), self.metrics, colour=self.p.clear)
+        hint = None if self.world_heard else no_world_hint(time.monotonic() - self.started,
+                                                           os.environ.get("ROS_DOMAIN_ID"))
+        text += f"\n{hint}" if hint else ""
         sys.stdout.write(("\x1b[H\x1b[2J" if self.p.clear else "") + text + "\n")
         sys.stdout.flush()
 
 
 def main(args=None):
+    help_front("watch", __doc__, WatchParams(), WATCH_DOCS, args)
     return run(WatchNode, "uav_search_tools", args=args)
 
 
