@@ -79,3 +79,73 @@ def test_progress_line_and_human_summary():
                           "unexplored_area_end": 812.4, "invariant_violations": 2, "real_time_factor": 12.3},
                          "results/x")
     assert "mission completed (FAILED)" in text and "invariant violations: 2" in text and "812 m^2" in text
+
+
+def _tool_executables():
+    import os
+    from ament_index_python.packages import get_package_prefix
+    lib = os.path.join(get_package_prefix("uav_search_tools"), "lib", "uav_search_tools")
+    return lib, sorted(os.listdir(lib))
+
+
+def test_every_tool_prints_its_help_and_exits_0_without_starting(tmp_path):
+    """watch and record are ROS nodes: --help must not start the monitor (clear-screen
+    codes) or a recording (./mission_bag); the others are argparse commands."""
+    lib, tools = _tool_executables()
+    assert {"watch", "record", "keys", "verify", "plot", "benchmark", "montecarlo", "inprocess", "start",
+            "parameters-doc", "netns"} <= set(tools)
+    for tool in tools:
+        r = subprocess.run([f"{lib}/{tool}", "--help"], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        assert r.returncode == 0 and r.stdout.startswith("usage:") and "\x1b[" not in r.stdout, (tool, r.stdout[:300])
+    assert list(tmp_path.iterdir()) == []
+    r = subprocess.run([resolve("uav_search_tools", "record"), "--help"], capture_output=True, text=True, timeout=60)
+    assert "--ros-args -p name:=value" in r.stdout and "steps (default 0)" in r.stdout
+
+
+def test_uavs_help_lists_the_commands():
+    import os
+    uavs = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "uavs")
+    r = subprocess.run([uavs, "--help"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "bootstrap: colcon" not in r.stdout + r.stderr
+    for command in ("mission", "test", "shell", "watch", "record", "verify", "--help"):
+        assert f"{command}" in r.stdout, r.stdout
+
+
+def test_watch_without_a_world_names_the_domain(tmp_path):
+    """On a domain where no world runs, watch says so within a few seconds, naming ROS_DOMAIN_ID."""
+    import os
+    import time
+    from uav_search_tools.watch_node import NO_WORLD_HINT_S, no_world_hint
+    assert no_world_hint(NO_WORLD_HINT_S - 0.1, "7") is None and "ROS_DOMAIN_ID=7" in no_world_hint(9.0, "7")
+    proc = subprocess.Popen([resolve("uav_search_tools", "watch"), "--ros-args", "-p", "clear:=false",
+                             "-p", "check_invariant:=false", "-p", "rate:=5.0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    deadline, line = time.monotonic() + 60, ""
+    try:
+        while "no world heard" not in line:
+            assert time.monotonic() < deadline and proc.poll() is None, line
+            line = proc.stdout.readline()
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
+    assert f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}" in line and proc.returncode == 0
+
+
+def test_a_recording_holds_every_topic_and_offers_the_latched_ones_latched(tmp_path):
+    """start --record: /world/mission and /uav*/estimate_summary are recorded; metadata.yaml
+    offers /world/mission and /world/metrics transient local (a replay latches them again)."""
+    from rosbags.interfaces import QosDurability
+    from rosbags.rosbag2 import Reader
+    out = tmp_path / "out"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--duration", "2", "--uavs", "2", "--record",
+                        "--out", str(out)], capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    with Reader(out / "recording") as reader:
+        conns = {c.topic: c for c in reader.connections}
+    assert {"/world/mission", "/world/metrics", "/uav1/estimate_summary", "/uav2/estimate_summary"} <= set(conns)
+    assert conns["/world/mission"].msgcount == 1 and conns["/world/metrics"].msgcount == 4
+    for topic, c in conns.items():
+        (qos,) = c.ext.offered_qos_profiles
+        latched = topic in ("/world/mission", "/world/metrics")
+        assert qos.durability == (QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE), topic
+    assert conns["/world/metrics"].ext.offered_qos_profiles[0].depth == 4
