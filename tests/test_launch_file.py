@@ -66,7 +66,8 @@ def test_sigint_as_launch_sends_it_ends_world_and_16_agents_within_the_grace(tmp
         for p in procs:
             p.send_signal(signal.SIGINT)
         while len(ended) < len(procs) and time.monotonic() < t0 + 4 * LAUNCH_SIGINT_GRACE_S:
-            ended.update({k: time.monotonic() - t0 for k, p in enumerate(procs) if k not in ended and p.poll() is not None})
+            ended.update({k: time.monotonic() - t0 for k, p in enumerate(procs)
+                          if k not in ended and p.poll() is not None})
             time.sleep(0.05)
     finally:
         for p in procs:

@@ -1,6 +1,6 @@
 """Sets only shrink, whatever the links do (#17 item 7): under loss, delay and
 duplication, every UAV's Xbar_{i,l}(k+1) lies inside Xbar_{i,l}(k), piece by
-piece, at every step (up to float rounding: polygons.AREA_TOLERANCE). Before
+piece, at every step (up to float rounding: polygons.AREA_TOLERANCE, 1e-6 m^2). Before
 polygons.within_previous, an outer-simplified fused piece could stick out of the
 UAV's own previous piece (seeds 109 and 111 below: slivers of 52-67 m^2).
 
@@ -12,7 +12,7 @@ import pytest
 import shapely
 from shapely.geometry import Polygon, box
 
-from uav_search_agent.model.polygons import AREA_TOLERANCE, inside, outer_simplify, vertex_count, within_previous
+from uav_search_agent.model.polygons import inside, outer_simplify, vertex_count, within_previous
 from uav_search_tools.runner import Mission, MissionParams
 from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.scenario import ScenarioParams, generate
@@ -41,7 +41,7 @@ def grown_pieces(now, before):
 @pytest.mark.parametrize("seed", FAULTY_SEEDS)
 def test_unexplored_sets_only_shrink_under_link_faults(seed):
     m = faulty_mission(seed)
-    before, late = None, 0
+    before = None
     for _ in range(m.steps):
         record = m.step()
         assert check(m, "after fusion") == []
@@ -77,4 +77,3 @@ def test_within_previous_falls_back_to_the_previous_piece_over_the_cap():
     assert within_previous(simplified, previous, 250) is previous          # the clip has > 250 vertices
     inner = jagged(300, r=15.0)
     assert within_previous(inner, previous, 250) is inner                  # already inside: taken as it is
-    assert AREA_TOLERANCE > 0

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import shapely
 
-from uav_search_agent.model.polygons import EMPTY, POLYGONAL_TYPES, outer_simplify, polygonal, vertex_count, within_previous
+from uav_search_agent.model.polygons import (EMPTY, POLYGONAL_TYPES, outer_simplify, polygonal, vertex_count,
+                                             within_previous)
 
 
 class Tiling:
