@@ -24,8 +24,6 @@ callback asks for it.
 """
 import argparse
 import dataclasses
-import argparse
-import dataclasses
 import os
 import signal
 import sys
