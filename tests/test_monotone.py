@@ -77,3 +77,19 @@ def test_within_previous_falls_back_to_the_previous_piece_over_the_cap():
     assert within_previous(simplified, previous, 250) is previous          # the clip has > 250 vertices
     inner = jagged(300, r=15.0)
     assert within_previous(inner, previous, 250) is inner                  # already inside: taken as it is
+
+
+def test_a_fused_target_set_stays_inside_the_uavs_own():
+    """The estimator's target sets get the same rule: fusing a neighbour's X_{j,t} into a
+    box-edged X_{i,t} over the vertex cap never sticks out of X_{i,t}."""
+    from uav_search_agent.estimation.estimator import Estimate, SetMembershipEstimator
+    from uav_search_agent.model.uav_model import EstimatorParams
+    from helpers import tiled
+    est = SetMembershipEstimator(8, EstimatorParams(max_vertices=100))
+    mine = box(0, 0, 50, 30)
+    est.targets[1] = mine
+    neighbour = Estimate(targets={1: jagged()}, unexplored=tiled(est.tiling, [box(0, 0, 300, 300)] * 8))
+    est.fuse(neighbour)
+    exact = mine.intersection(jagged())
+    assert not inside(outer_simplify(exact, 100, 0.25), mine)              # what was kept before
+    assert inside(est.targets[1], mine) and est.targets[1].covers(exact.buffer(-1e-9))

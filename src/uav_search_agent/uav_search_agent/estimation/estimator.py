@@ -15,7 +15,7 @@ import shapely
 from shapely.geometry import box
 
 from uav_search_agent.model.area import search_area
-from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal
+from uav_search_agent.model.polygons import EMPTY, outer_simplify, polygonal, within_previous
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from uav_search_agent.model.uav_model import EstimatorParams
 
@@ -56,7 +56,7 @@ class SetMembershipEstimator:
         for j, y in sorted(detections.items()):
             meas = self._tidy(self.measurement_box(y).intersection(fov))
             if j in self.targets:                                   # case 1
-                new, fallback = self._tidy(self.targets[j].intersection(meas)), self.targets[j]
+                new, fallback = self._tidy(self.targets[j].intersection(meas), self.targets[j]), self.targets[j]
             else:                                                   # case 2
                 new = self._tidy(self.unexplored.union_within(meas.bounds).intersection(meas))
                 fallback = meas
@@ -82,7 +82,7 @@ class SetMembershipEstimator:
                 continue
             if mine.equals_exact(xj, 0.0):         # sets are kept in normal form
                 continue
-            both = self._tidy(mine.intersection(xj))
+            both = self._tidy(mine.intersection(xj), mine)
             self.targets[j] = both if not both.is_empty else mine    # rounding guard, as in update
         self.unexplored.intersect(estimate.unexplored)
 
@@ -99,14 +99,18 @@ class SetMembershipEstimator:
         """Phi(X_i, Xbar_i), eq. (13), with phi = area."""
         return sum(x.area for x in self.targets.values()) + float(self.unexplored.areas().sum()) / self.cone_count
 
-    def _tidy(self, geom):
+    def _tidy(self, geom, previous=None):
         """Polygonal part, sound outer simplification above the vertex cap, normal form.
         A simplified set is clipped to X_T (it may have grown past it; every target is
-        in X_T), as receivers refuse sets outside the region."""
+        in X_T), as receivers refuse sets outside the region, and kept inside
+        ``previous``, the set ``geom`` was cut from (polygons.within_previous): a
+        target's set only shrinks, as the unexplored sets do."""
         geom = polygonal(geom)
         if geom.is_empty:
             return EMPTY
         out = outer_simplify(geom, self.params.max_vertices, self.params.simplify_tolerance)
         if out is not geom:
             out = polygonal(out.intersection(self._region))
+            if previous is not None:
+                out = within_previous(out, previous, self.params.max_vertices)
         return shapely.normalize(out)
