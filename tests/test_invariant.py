@@ -46,8 +46,7 @@ def check(mission, stage):
 def test_invariant_holds_at_every_step(seed):
     """Through the agents' step protocol (AgentStep); on every third world the relay
     delays estimates up to two steps (so they overtake each other) and duplicates half.
-    Xbar_l only shrinks on the others: a late partial estimate can regrow a sliver
-    through the outward simplification (DESIGN.md), soundly."""
+    Xbar_l only shrinks on every world (piece by piece: tests/test_monotone.py)."""
     rng = np.random.default_rng(seed)
     scen = start_near_targets(generate(seed, ScenarioParams(uav_count=3)), rng)
     planner = "mpc" if seed % 2 else "lawnmower"
@@ -61,7 +60,7 @@ def test_invariant_holds_at_every_step(seed):
         assert check(m, "after fusion") == []
         detected |= set(record["detected_target_ids"])
         areas = np.array([a.estimator.unexplored.areas() for _, a in sorted(m.agents.items())])
-        if previous is not None and not faulty:
+        if previous is not None:
             assert np.all(areas <= previous + 1e-6)                # Xbar_l only shrinks
         previous = areas
     assert detected, "the test world must exercise detections"
