@@ -140,9 +140,9 @@ def test_unsigned_all_explored_estimate_before_the_start_and_mid_mission_is_reje
 
 def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are_rejected(ros_context, keystore,
                                                                                           scenario, tmp_path):
-    """Senders 2-4 with keys not in the fleet; a genuine estimate re-stamped to a
-    later step fails its signature; replayed unchanged it is a late estimate,
-    fused by design (fusing an older valid estimate keeps the guarantee)."""
+    """Senders 2-4 with keys not in the fleet (3 and 4 are refused on the head, before
+    any signature check); a genuine estimate re-stamped to a later step fails its
+    signature; replayed unchanged it is dropped unverified (issue 17: already verified)."""
     from rclpy.serialization import deserialize_message, serialize_message
     from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
@@ -159,8 +159,9 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
         for n, sender in enumerate((2, 3, 4), 1):
             pub.publish(signed(rogue_keys, sender, all_explored(sender, k + 1), "estimate", k + 1))
             spin_until(g.ex, lambda: total(victim) == n)
-            assert victim.rejections.last == (
-                "estimate", f"estimate rejected: bad signature from sender {sender} for estimate step {k + 1}")
+            assert victim.rejections.last == ("estimate", f"estimate from UAV {sender}, not in the fleet" if sender > 2
+                                              else f"estimate rejected: bad signature from sender 2 for estimate "
+                                                   f"step {k + 1}")
         old_raw = next(r for r in genuine if deserialize_message(r, SharedEstimate).step == 1)
         restamped = deserialize_message(old_raw, SharedEstimate)
         restamped.step = k + 1                         # the genuine signature kept
@@ -169,9 +170,9 @@ def test_all_explored_signed_by_keys_outside_the_fleet_and_restamped_replays_are
         assert victim.rejections.last == ("estimate", f"estimate rejected: bad signature from sender 2 for estimate "
                                                       f"step {k + 1}")
         late = victim.agent_step.late_fused
-        pub.publish(old_raw)                           # replayed unchanged: a late, valid estimate
-        spin_until(g.ex, lambda: victim.agent_step.late_fused == late + 1)
-        assert total(victim) == 4
+        pub.publish(old_raw)                           # replayed unchanged: fused once already, dropped
+        spin_until(g.ex, lambda: total(victim) == 5)
+        assert "already verified" in victim.rejections.last[1] and victim.agent_step.late_fused == late
         completed_soundly(g)
         assert victim.agent.estimator.unexplored_area() > 0
     finally:
@@ -208,7 +209,8 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
 
 def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, scenario, tmp_path):
     """Estimates claiming UAV 1 on /uav1/outbox/estimate: unsigned, signed by a rogue key,
-    and signed by UAV 2's own key: the world verifies by UAV 1's key, relays none of them."""
+    and signed by UAV 2's own key: the world verifies by UAV 1's key (or, once UAV 1's own
+    estimate for the step is in, drops them unverified: not newer), relays none of them."""
     from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import SharedEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
@@ -230,9 +232,7 @@ def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, sc
             spin_until(g.ex, lambda: total(w) == n)
         assert rejected(w, "estimate", "on UAV #'s topic: unsigned message", sender=1) == 1
         assert rejected(w, "estimate", "on UAV #'s topic: estimate rejected: bad signature from sender #",
-                        sender=1) == 2
-        assert w.rejections.last == ("estimate", f"on UAV 1's topic: estimate rejected: bad signature from sender 1 "
-                                                 f"for estimate step {k}")
+                        sender=1) + rejected(w, "estimate", "not newer than the last verified", sender=1) == 2
         completed_soundly(g)
         assert w.summary["rejections"]["by_sender"]["estimate"] == {"1": 3}
         assert sorted(g.inbox[2]) == sorted(base["inbox"][2])      # the genuine copies, one per step, nothing else
@@ -244,7 +244,8 @@ def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, sc
 
 def test_a_rogue_control_right_after_the_agents_own_is_never_applied(ros_context, keystore, scenario):
     """After each of UAV 1's controls, a rogue one for the same step with the largest
-    input: unsigned, and signed by UAV 2's key. The world's UAV tracks are the undisturbed ones."""
+    input: unsigned, and signed by UAV 2's key (dropped unverified: not newer than UAV 1's
+    own). The world's UAV tracks are the undisturbed ones."""
     from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import ControlCommand
     base = undisturbed(ros_context, keystore, scenario)
@@ -267,8 +268,8 @@ def test_a_rogue_control_right_after_the_agents_own_is_never_applied(ros_context
         completed_soundly(g)
         spin_until(g.ex, lambda: len(sent) == 2 * STEPS and total(w) == len(sent))
         assert rejected(w, "control", "on UAV #'s topic: unsigned message", sender=1) == STEPS
-        assert rejected(w, "control", "on UAV #'s topic: control rejected: bad signature from sender # for "
-                                      "control step #", sender=1) == STEPS
+        assert rejected(w, "control", "on UAV #'s topic: dropped unverified: control of UAV # for step #, not "
+                                      "newer than the last verified (#)", sender=1) == STEPS
         assert w.summary["missed_controls"] == 0
         unchanged_by_the_attack(g, base)
     finally:
@@ -301,6 +302,7 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
         for start, reason in absurd:
             for node, call, step in ((victim, victim.on_plan, k), (w, lambda raw: w.on_plan(2, raw), kw)):
                 raw = signed(keystore, 2, mc.plan_msg(2, step, start, [0.0] * 6), "plan", step)
+                unlimited(node)                        # UAV 2's own plan for the step may be in: not newer
                 t0 = time.perf_counter()
                 call(raw)
                 worst = max(worst, time.perf_counter() - t0)
@@ -318,7 +320,7 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
             step = w.world.step_index
             to_world.publish(signed(keystore, 2, mc.plan_msg(2, step, start, [0.0] * 6), "plan", step))
         spin_until(g.ex, lambda: total(victim) == 6 and total(w) == 6)
-        assert rejected(victim, "plan", "rejected: ", sender=2) == 6
+        assert rejected(victim, "plan", "rejected: ", sender=2) + rejected(victim, "plan", "already verified") == 6
         completed_soundly(g)
         assert w.loop.timeouts == 0 and w.summary["missed_controls"] == 0
         assert all(a.agent_step.waits_timed_out == 0 for a in g.agents.values())
@@ -540,9 +542,16 @@ def exercised(name, reasons=3):
     assert seen["accepted"] > 0 and len(content) >= reasons, seen
 
 
+def unlimited(node):
+    """A fresh admission without a budget: these properties explore content, not floods (test_floods.py)."""
+    from uav_search_agent.protocol.admission import Admission
+    node.inbound.admission = Admission(10**9, node.inbound.admission.newer_only)
+
+
 def agent_property(data, g, call, make, name):
     """One generated message to UAV 1: nothing escapes; a rejected one changes nothing."""
     a = g.agents[1]
+    unlimited(a)
     raw = make(data, a)
     before, n = agent_snapshot(a), total(a)
     call(raw)
@@ -657,6 +666,7 @@ def world_property(data, g, make, callback, name):
     """One generated message on UAV i's topic: nothing escapes; a rejected one
     (counted for sender i: the metrics thread counts its own without one) changes nothing."""
     w = g.world
+    unlimited(w)
     i = data.draw(st.sampled_from(w.ids))
     raw = make(data, i, w.world.step_index)
     before, n = world_snapshot(w), sum(c for (_, _, s), c in w.rejections.counts.items() if s == i)

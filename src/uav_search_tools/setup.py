@@ -35,5 +35,6 @@ setup(
         "watch = uav_search_tools.watch_node:main",
         "parameters-doc = uav_search_tools.parameters_doc:main",
         "keys = uav_search_tools.keys:main",
+        "flood = uav_search_tools.flood:main",
     ]},
 )

@@ -89,6 +89,11 @@ BOUNDS_DOCS = {
                                   "[-pi, pi])", "rad", PI, 1e3),
     "bounds.max_abs_position": Doc("largest abs(x), abs(y) of a state", "m", 0.0, 1e9),
     "bounds.tolerance": Doc("slack on the input and yaw-rate bounds", "", 0.0, 1.0),
+    "bounds.max_per_step": Doc("signature checks per step for each sender on each topic; more are dropped "
+                               "unverified until the next step (genuine traffic needs 1-2; keep it above "
+                               "link.max_delay + 2)", "messages", 1, 10**6),
+    "bounds.late_steps": Doc("oldest estimate admitted, in steps behind the receiver's; older ones are dropped "
+                             "before decoding (keep it at least link.max_delay)", "steps", 0, 10**7),
 }
 
 AGENT_DOCS = {

@@ -36,6 +36,8 @@
       max_abs_heading: 6.283185307179586
       max_abs_position: 1000000.0
       tolerance: 1.0e-09
+      max_per_step: 8
+      late_steps: 20
     # Both (each waits for this many subscribers besides the world or the agents; 1 with a recorder).
     extra_subscribers: 0
     # The world node.

@@ -22,7 +22,8 @@ from uav_search_agent.ros.main import run
 from uav_search_agent.ros.messages import Limits, control_from_msg, plan_from_msg
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import STEP, latched
-from uav_search_agent.ros.signing import signed_bytes_of, verified
+from uav_search_agent.protocol.inbound import Inbound
+from uav_search_agent.ros.signing import deserialized, signed_bytes_of
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
                                  Observation, PlannedInputs, SharedEstimate)
 from visualization_msgs.msg import MarkerArray
@@ -44,6 +45,7 @@ class WorldNode(Node):
         s = load(lambda defaults, prefix="": build(defaults, declare_all(self, defaults, DOCS, prefix)))
         self.p, self.bounds, self.model, self.scenario, self.ids = s.p, s.bounds, s.model, s.scenario, s.world.uav_ids
         self.signer, self.verifier = load_signer(self.p.keystore, WORLD_ID), load_verifier(self.p.keystore)
+        self.inbound = Inbound(self.verifier, self.bounds, newer_only=True)     # one in-order publisher per topic
         self.limits = Limits(self.bounds, self.model.dynamics, self.model.seeker, self.model.estimator.region)
         self.period = self.model.dynamics.period
         metrics = Child("uav_search_world.ros.metrics_child", MetricsSetup(
@@ -113,32 +115,41 @@ class WorldNode(Node):
         self.done, self.exit_code = True, 1 if summary["failed"] else 0
         self.get_logger().info(f"mission {summary['status']}: {json.dumps(summary)}")
 
-    # --- incoming: size, signature (by UAV i's key), WorldMission's checks, bounds ------------
-    def _accepted(self, raw, cls, kind, i, claimed, decode=None):
-        """(message, its decoded content) of UAV i, or None: rejected, for its reason."""
+    # --- incoming: size, head, WorldMission's checks, admission, signature (by UAV i's key), bounds --------
+    def _accepted(self, raw, cls, kind, i, decode=None):
+        """(its head, its decoded content) of UAV i's message, or None: rejected, for its reason.
+        Nothing is deserialized before the signature is verified; an estimate never is (the relay carries bytes)."""
         try:
-            m = verified(raw, cls, kind, self.verifier, lambda m: i, lambda m: m.step, self.bounds.max_message_bytes)
+            head = self.inbound.read(raw, kind)
         except MessageError as exc:
             return self.core.reject(kind, f"on UAV {i}'s topic: {exc}", i)
-        if not self.core.admits(kind, i, m.step, claimed(m)):
+        if not self.core.admits(kind, i, head.step, head.uav):
             return None
+        step = self.core.world.step_index
+        self.inbound.admission.begin(step, step)
         try:
-            return m, decode(m, self.limits) if decode else None
+            self.inbound.check(kind, head, 0, self.bounds.max_step, i)
+        except MessageError as exc:
+            return self.core.reject(kind, f"on UAV {i}'s topic: {exc}", i)
+        try:
+            content = decode(deserialized(raw, cls, kind), self.limits) if decode else None
         except MessageError as exc:
             return self.core.reject(kind, f"UAV {i}: {exc}", i)
+        self.inbound.accepted(kind, head)
+        return head, content
 
     def on_control(self, i, raw):
-        if got := self._accepted(raw, ControlCommand, "control", i, lambda m: m.uav_id, control_from_msg):
+        if got := self._accepted(raw, ControlCommand, "control", i, control_from_msg):
             self.core.control(i, got[1])
 
     def on_estimate(self, i, raw):
         t_received = time.monotonic()
-        if got := self._accepted(raw, SharedEstimate, "estimate", i, lambda m: m.sender_id):
+        if got := self._accepted(raw, SharedEstimate, "estimate", i):
             self.core.estimate(i, got[0].step, raw, t_received)
 
     def on_plan(self, i, raw):
         t_received = time.monotonic()
-        if self._accepted(raw, PlannedInputs, "plan", i, lambda m: m.uav_id, plan_from_msg):
+        if self._accepted(raw, PlannedInputs, "plan", i, plan_from_msg):
             self.core.plan(i, raw, t_received)
 
     # --- the end ----------------------------------------------------------------------

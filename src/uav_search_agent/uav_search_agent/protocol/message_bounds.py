@@ -47,6 +47,8 @@ class MessageBounds:
     max_abs_heading: float = 2 * math.pi  # |psi|, rad (dynamics.step wraps psi to [-pi, pi])
     max_abs_position: float = 1.0e6       # |x|, |y| of any state, m (a 600 s mission flies < 10 km)
     tolerance: float = 1e-9               # absolute slack on the input and yaw-rate bounds (rad/s^2, rad/s)
+    max_per_step: int = 8                 # signature checks per step, sender and topic (protocol/admission.py)
+    late_steps: int = 20                  # oldest estimate admitted, steps behind the receiver's (>= link.max_delay)
 
     def validate(self):
         in_range(self, "bounds.")

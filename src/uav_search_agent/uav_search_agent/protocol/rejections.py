@@ -25,6 +25,7 @@ class RejectionLog:
         """``log(line)``: where a line goes (a node's warning logger)."""
         self.log, self.interval, self.clock = log, interval, clock
         self.counts = Counter()            # (kind, category, sender) -> count
+        self._seen = set()                 # (kind, category) logged once already: O(1) per rejection under a flood
         self._last = {}                    # (kind, sender) -> time of its last line
         self._quiet = Counter()            # (kind, sender) -> rejections not logged since
         self.last = None                   # (kind, reason) of the latest rejection
@@ -37,7 +38,8 @@ class RejectionLog:
     def _reject(self, kind, reason, sender):
         self.last = (kind, reason)
         cat = category(reason)
-        first = not any(k == kind and c == cat for k, c, _ in self.counts)
+        first = (kind, cat) not in self._seen
+        self._seen.add((kind, cat))
         self.counts[(kind, cat, sender)] += 1
         now, who = self.clock(), (kind, sender)
         if first or now - self._last.get(who, -1e18) >= self.interval:

@@ -37,7 +37,8 @@ from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_
                                            state_from_msg, step_of)
 from uav_search_agent.ros.params import declare_all
 from uav_search_agent.ros.qos import STEP, latched
-from uav_search_agent.ros.signing import signed_bytes_of, verified
+from uav_search_agent.protocol.inbound import Inbound
+from uav_search_agent.ros.signing import deserialized, signed_bytes_of
 
 
 class AgentNode(Node):
@@ -48,6 +49,7 @@ class AgentNode(Node):
         self.bounds = build(MessageBounds(altitude=params.dynamics.altitude), declare_all(self, MessageBounds(), AGENT_DOCS, "bounds."))
         self.uav_id = p.uav_id
         self.signer, self.verifier = load_signer(p.keystore, p.uav_id), load_verifier(p.keystore)
+        self.inbound = Inbound(self.verifier, self.bounds)
         self.agent = Agent(p.uav_id, params, fleet=list(p.fleet), bounds=self.bounds)
         self.agent_step = AgentStep(self.agent, p.fleet, self.publish_estimate, self.publish_plan, p.wait_timeout,
                                     time.monotonic, self.get_logger().warning)
@@ -74,16 +76,31 @@ class AgentNode(Node):
     def reject(self, kind, reason, sender=None):
         self.rejections.reject(kind, reason, sender)
 
-    def _verified(self, raw, cls, kind, sender_of):
-        """The message of signed raw bytes, or None (rejected: size, CDR, signature)."""
+    def _current_step(self):
+        """This UAV's step, or the held observation's before the start (-1 before any)."""
+        if self.agent_step.step is not None:
+            return self.agent_step.step
+        return -1 if self.held_observation is None else int(self.held_observation.step)
+
+    def _verified(self, raw, cls, kind, problem=None, lo=0, signer=None):
+        """The message of signed raw bytes, or None (rejected: size, head, ``problem(head)``, admission
+        outside ``lo``.., signature by ``signer`` (None: the UAV the head names), CDR). Nothing is
+        deserialized before the signature is verified (protocol/inbound.py)."""
         try:
-            return verified(raw, cls, kind, self.verifier, sender_of, lambda m: m.step, self.bounds.max_message_bytes)
+            head = self.inbound.read(raw, kind)
+            refuse_if(problem(head) if problem else None)
+            k = self._current_step()
+            self.inbound.admission.begin(k, k - self.bounds.late_steps)
+            self.inbound.check(kind, head, lo, self.bounds.max_step, head.uav if signer is None else signer)
+            msg = deserialized(raw, cls, kind)
         except MessageError as exc:
             return self.reject(kind, str(exc))
+        self.inbound.accepted(kind, head)          # a replay, even of one its content checks refuse, is dropped
+        return msg
 
     def on_mission(self, raw):
         """Check the world's UAV model once; end when the mission is finished."""
-        msg = self._verified(raw, MissionState, "mission", lambda m: WORLD_ID)
+        msg = self._verified(raw, MissionState, "mission", signer=WORLD_ID)
         if msg is None:
             return
         try:
@@ -109,8 +126,9 @@ class AgentNode(Node):
                    for p in (self.pub_estimate, self.pub_plan, self.pub_control))
 
     def on_observation(self, raw):
-        msg = raw if isinstance(raw, Observation) else self._verified(raw, Observation, "observation",
-                                                                      lambda m: WORLD_ID)
+        msg = raw if isinstance(raw, Observation) else self._verified(
+            raw, Observation, "observation", lambda h: self.agent_step.observation_problem(h.uav, h.step),
+            signer=WORLD_ID)
         if msg is None:
             return
         if not (self.mission is not None and self.outputs_matched()):
@@ -137,17 +155,18 @@ class AgentNode(Node):
                              self.agent_step.receive_plan)
 
     def _from_neighbour(self, raw, cls, kind, sender_of, decode, deliver):
-        """Verify, check the sender (AgentStep.sender_problem), decode, then ``deliver(sender, step, content)``."""
-        msg = self._verified(raw, cls, kind, sender_of)
+        """Check the sender and step on the head (AgentStep.sender_problem; at most bounds.late_steps
+        behind), verify, decode, then ``deliver(sender, step, content)``."""
+        held = None if self.held_observation is None else int(self.held_observation.step)
+        msg = self._verified(raw, cls, kind, lambda h: self.agent_step.sender_problem(kind, h.uav, h.step, held),
+                             lo=max(0, self._current_step() - self.bounds.late_steps))
         if msg is None:
             return
-        held = None if self.held_observation is None else int(self.held_observation.step)
+        sender, step = int(sender_of(msg)), int(msg.step)
         try:
-            sender, step = int(sender_of(msg)), int(msg.step)
-            refuse_if(self.agent_step.sender_problem(kind, sender, step, held))
             content = decode(msg)
         except MessageError as exc:
-            return self.reject(kind, str(exc), int(sender_of(msg)))
+            return self.reject(kind, str(exc), sender)
         deliver(sender, step, content)
         self.progress()
 
