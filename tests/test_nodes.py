@@ -184,16 +184,19 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
         for reason, m in bad_estimates(good) + bad_deltas(good):
             n = sum(agent.rejections.counts.values())
+            agent.inbound.admission.checks.clear()      # many in one step: content, not the budget (test_floods)
             agent.on_estimate(signed(keystore, m.sender_id if m.sender_id <= 8 else 2, m, "estimate", m.step))
             assert sum(agent.rejections.counts.values()) == n + 1 and last()[0] == "estimate"
             assert reason in last()[1], (reason, last())
         for reason, raw in (("unsigned", serialize_message(copy.deepcopy(good))),
                             ("bad signature from sender 2", signed(keystore, 3, copy.deepcopy(good), "estimate", k)),
                             ("bad signature", signed(keystore, 2, copy.deepcopy(good), "estimate", k - 1))):  # replay
+            agent.inbound.admission.checks.clear()
             agent.on_estimate(raw)
             assert last()[0] == "estimate" and reason in last()[1], (reason, last())
         for reason, inputs in (("must be finite", [float("nan"), 0.0]), ("inputs exceed", [0.0] * 100),
                                ("exceeds", [1.0, 0.0])):
+            agent.inbound.admission.checks.clear()
             agent.on_plan(signed(keystore, 2, mc.plan_msg(2, k, g.agents[2].agent.state, inputs), "plan", k))
             assert last()[0] == "plan" and reason in last()[1], (reason, last())
         far = g.agents[2].agent.state.__class__(1e300, 0.0, 100.0)
@@ -206,14 +209,17 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         assert last()[0] == "observation" and "noise bound" in last()[1]
         obs.step, obs.detections = 10**7 + 1, []          # beyond bounds.max_step
         agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
-        assert last()[0] == "observation" and "step = 10000001 is outside [0, 10000000]" in last()[1], last()
-        agent.on_observation(signed(keystore, 2, copy.deepcopy(g.agents[1].last_observation), "observation", k + 1))
+        assert last()[0] == "observation" and "step 10000001, outside 0..10000000" in last()[1], last()   # on the head
+        obs = copy.deepcopy(g.agents[1].last_observation)
+        obs.step = k + 1                                 # a next step's, signed by UAV 2's key
+        agent.on_observation(signed(keystore, 2, obs, "observation", k + 1))
         assert last()[0] == "observation" and "bad signature from sender 0" in last()[1]
         after = agent.agent.estimator
         assert np.all(shapely.equals_exact(after.unexplored.pieces, before[0], 0.0))
         assert after.targets.keys() == before[1].keys() and agent.agent_step.step == k
         # a good message is then accepted: no rejection, and it is kept for fusion
         n = sum(agent.rejections.counts.values())
+        agent.inbound.admission.checks.clear()
         agent.agent_step.estimates.pop((k, 2), None)
         agent.agent_step.fused = False
         agent.on_estimate(signed(keystore, 2, good, "estimate", k))
@@ -226,6 +232,7 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
                 ("world at step", 1, ControlCommand(uav_id=1, step=kw + 3, input=0.0)),
                 ("exceeds", 1, ControlCommand(uav_id=1, step=kw, input=0.5)),
                 ("bad signature from sender 1", 2, ControlCommand(uav_id=1, step=kw, input=0.0))):
+            w.inbound.admission.last.clear()             # UAV 1's own control may be in: not newer (test_floods)
             w.on_control(1, signed(keystore, sender, m, "control", m.step))
             assert w.rejections.last[0] == "control" and reason in w.rejections.last[1], (reason, w.rejections.last)
         # the mission goes on to the end, with the invariant intact
