@@ -168,11 +168,23 @@ def test_replayed_genuine_estimates_are_dropped_before_decoding_and_change_nothi
         r = Replayer(g, ros_context)
         completed_soundly(g)
         unchanged_by_the_attack(g, base)
-        assert g.inbox[2] == base["inbox"][2]                   # every genuine copy relayed, none more (UAV 1's
+        assert g.inbox[2] == base["inbox"][2]                   # every genuine copy relayed, none more
         assert estimates(counts) == base_counts                  # not one replay deserialized,
         assert ("world_node", "estimate") not in counts         # and the world relays bytes, decoding none
         world, uav1 = g.world.inbound.admission.dropped, g.agents[1].inbound.admission.dropped
         assert r.sent >= 100 and world["old"] > 0 and uav1["duplicate"] + uav1["outside"] > 0
-        assert world["old"] + uav1["duplicate"] + uav1["outside"] <= r.sent     # inbox has the replays too)
+        assert world["old"] + uav1["duplicate"] + uav1["outside"] <= r.sent
     finally:
         g.close()
+
+
+def test_the_flood_benchmark_reads_its_figures_from_a_missions_files(tmp_path):
+    import json
+    from uav_search_tools.flood import figures
+    summary = {"real_time_factor": 0.9, "missed_controls": 3, "steps": 40, "simulated_time": 20.0,
+               "usage": {"peak_rss_mib": 100.0}, "rejections": {"control": {"a": 5}, "by_sender": {"control": {"1": 5}}},
+               "agents": {"uav1": {"usage": {"peak_rss_mib": 120.0}, "rejections": {"estimate": {"b": 7}}}}}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    (tmp_path / "metrics.jsonl").write_text("{}\n" * 40)
+    assert figures(str(tmp_path), 30.0) == {"rtf": 0.9, "missed": 3, "measured": 40, "flown": 60,
+                                            "rss": {"uav1": 120.0, "world": 100.0}, "rejections": 12}

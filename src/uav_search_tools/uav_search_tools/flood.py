@@ -1,7 +1,7 @@
 """``flood``: realtime missions under a flood, each beside a control run (prints issue 17's figures).
 
 Per repeat, alternating: a control run, then one run per flood, each a launcher
-(`start`) mission in realtime mode. A flooder process joins the mission's domain
+(`start`) mission in realtime mode. A flooder process (flooder_node.py) joins the mission's domain
 (the launcher prints it) and sends, until the mission ends:
   replay   genuine signed estimates it captured from the domain, UAV 1's onto
            /uav1/outbox/estimate and UAV 2's onto /uav1/inbox/estimate
@@ -21,48 +21,10 @@ import re
 import statistics
 import subprocess
 import sys
-import time
 
 from .processes import executable
 
-FLOODS = ("replay", "junk")
-TOPICS_OF_UAV1 = (("observation", "Observation"), ("inbox/estimate", "SharedEstimate"),
-                  ("inbox/plan", "PlannedInputs"), ("control", "ControlCommand"),
-                  ("outbox/estimate", "SharedEstimate"), ("outbox/plan", "PlannedInputs"))
-
-
-# --- the flooder (its own process, on the mission's domain) ---------------------------------
-def flooder(kind, rate):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from uav_search_agent.ros.qos import STEP
-    import uav_search_msgs.msg as msgs
-    rclpy.init()
-    node = rclpy.create_node("flooder")
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    captured = {1: [], 2: []}
-    if kind == "replay":
-        for i in (1, 2):
-            node.create_subscription(msgs.SharedEstimate, f"/uav{i}/outbox/estimate",
-                                     lambda raw, i=i: captured[i].append(raw), STEP, raw=True)
-        pubs = [(node.create_publisher(msgs.SharedEstimate, "/uav1/outbox/estimate", STEP), 1),
-                (node.create_publisher(msgs.SharedEstimate, "/uav1/inbox/estimate", STEP), 2)]
-    else:
-        pubs = [(node.create_publisher(getattr(msgs, cls), f"/uav1/{topic}", STEP), None)
-                for topic, cls in TOPICS_OF_UAV1]
-    junk = b"\x00\x01\x00\x00" + bytes(range(60))          # CDR-shaped, unsigned
-    sent, t0 = 0, time.monotonic()
-    while True:
-        ex.spin_once(timeout_sec=0)
-        if kind == "replay" and not (captured[1] and captured[2]):
-            ex.spin_once(timeout_sec=0.05)
-            continue
-        for pub, source in pubs:
-            pub.publish(junk if source is None else captured[source][sent % len(captured[source])])
-        sent += 1
-        if rate > 0:
-            time.sleep(max(0.0, t0 + sent / rate - time.monotonic()))
+FLOODS = ("replay", "junk")          # flooder_node.py sends them
 
 
 # --- one mission, its figures --------------------------------------------------------------
@@ -75,8 +37,8 @@ def run(flood, args, out):
         m = re.search(r"ROS_DOMAIN_ID=(\d+)", line)
         if m and flood and flood_proc is None:
             env = dict(os.environ, ROS_DOMAIN_ID=m.group(1))
-            flood_proc = subprocess.Popen([executable("uav_search_tools", "flood"), "--flooder", flood,
-                                           "--rate", str(args.rate)], env=env, stdout=subprocess.DEVNULL,
+            flood_proc = subprocess.Popen([sys.executable, "-m", "uav_search_tools.flooder_node", flood,
+                                           str(args.rate)], env=env, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL)
     launcher.wait()
     if flood_proc is not None:
@@ -116,10 +78,7 @@ def main(argv=None):
     ap.add_argument("--floods", nargs="+", choices=FLOODS, default=list(FLOODS))
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--out", default="results/flood")
-    ap.add_argument("--flooder", choices=FLOODS, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.flooder:
-        return flooder(args.flooder, args.rate)
     rows = {f: [] for f in FLOODS}
     for r in range(args.repeats):
         control = run(None, args, os.path.join(args.out, f"control-{r}"))

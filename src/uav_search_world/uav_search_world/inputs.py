@@ -11,10 +11,12 @@ size bound and signed by i's key (the node checks that). It is then accepted whe
 - and, for a control or a plan, its content is within bounds (the node
   decodes it: ros.messages).
 
-Duplicates are not refused: a second control of UAV i for step k replaces the
-first (the UAV's latest word), and an estimate or plan sent twice is relayed
-twice, as a faulty link may duplicate any copy: every receiver takes a
-duplicate as the same information again.
+The node admits on each of UAV i's topics only steps newer than the last it
+took (protocol/admission.py, the MAVLink 2 rule: one in-order publisher per
+topic), so a replay or a second message for a step never reaches these checks.
+Here, duplicates are not refused: a second control of UAV i for step k replaces
+the first (the UAV's latest word), and an estimate or plan is relayed as often
+as it is accepted.
 """
 
 KINDS = ("control", "estimate", "plan")

@@ -125,8 +125,7 @@ class WorldNode(Node):
             return self.core.reject(kind, f"on UAV {i}'s topic: {exc}", i)
         if not self.core.admits(kind, i, head.step, head.uav):
             return None
-        step = self.core.world.step_index
-        self.inbound.admission.begin(step, step)
+        self.inbound.begin(self.core.world.step_index, 0)
         try:
             self.inbound.check(kind, head, 0, self.bounds.max_step, i)
         except MessageError as exc:

@@ -3,6 +3,7 @@ signature, in that order, all on the raw bytes and before any deserialization.
 
   head = gate.read(raw, kind)                 # size and head (cdr_head), or MessageError
   ... the receiver's own checks of head.uav and head.step (cheap) ...
+  gate.begin(step, oldest)                    # the receiver's step: the budgets count in it
   gate.check(kind, head, lo, hi, signer)      # admission (admission.py) and the signature
   ... then deserialize and decode the content ...
   gate.accepted(kind, head)                   # remembered: its replays are dropped unverified
@@ -29,6 +30,10 @@ class Inbound:
             return read_head(raw, kind)
         except HeadError as exc:
             raise MessageError(str(exc)) from None
+
+    def begin(self, step, oldest):
+        """The receiver is at ``step``; what it took before ``oldest`` may be forgotten."""
+        self.admission.begin(step, oldest)
 
     def check(self, kind, head, lo, hi, signer):
         """Admitted and signed by ``signer``, or MessageError with the reason."""

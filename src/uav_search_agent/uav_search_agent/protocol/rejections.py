@@ -20,12 +20,16 @@ def category(reason):
     return _NUMBER.sub("#", reason)
 
 
+_CACHED = 4096                          # reasons whose category is remembered (a flood repeats a few)
+
+
 class RejectionLog:
     def __init__(self, log, interval=5.0, clock=time.monotonic):
         """``log(line)``: where a line goes (a node's warning logger)."""
         self.log, self.interval, self.clock = log, interval, clock
         self.counts = Counter()            # (kind, category, sender) -> count
         self._seen = set()                 # (kind, category) logged once already: O(1) per rejection under a flood
+        self._categories = {}              # reason -> category(reason), at most _CACHED
         self._last = {}                    # (kind, sender) -> time of its last line
         self._quiet = Counter()            # (kind, sender) -> rejections not logged since
         self.last = None                   # (kind, reason) of the latest rejection
@@ -37,7 +41,11 @@ class RejectionLog:
 
     def _reject(self, kind, reason, sender):
         self.last = (kind, reason)
-        cat = category(reason)
+        cat = self._categories.get(reason)
+        if cat is None:
+            if len(self._categories) >= _CACHED:
+                self._categories.clear()
+            cat = self._categories[reason] = category(reason)
         first = (kind, cat) not in self._seen
         self._seen.add((kind, cat))
         self.counts[(kind, cat, sender)] += 1

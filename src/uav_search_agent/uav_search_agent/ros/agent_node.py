@@ -90,7 +90,7 @@ class AgentNode(Node):
             head = self.inbound.read(raw, kind)
             refuse_if(problem(head) if problem else None)
             k = self._current_step()
-            self.inbound.admission.begin(k, k - self.bounds.late_steps)
+            self.inbound.begin(k, k - self.bounds.late_steps)
             self.inbound.check(kind, head, lo, self.bounds.max_step, head.uav if signer is None else signer)
             msg = deserialized(raw, cls, kind)
         except MessageError as exc:
