@@ -36,5 +36,6 @@ setup(
         "parameters-doc = uav_search_tools.parameters_doc:main",
         "keys = uav_search_tools.keys:main",
         "area = uav_search_tools.area:main",
+        "flood = uav_search_tools.flood:main",
     ]},
 )
