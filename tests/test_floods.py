@@ -6,7 +6,6 @@ import copy
 
 import pytest
 
-from helpers import spin_until
 from test_attacks import UAVS, completed_soundly, undisturbed, unchanged_by_the_attack
 from test_nodes import Graph, make_scenario
 
@@ -73,16 +72,20 @@ def test_admission_drops_replays_old_steps_and_what_is_over_budget_and_only_veri
     assert a.refusal("estimate", H(2, 5), 0, 10) is None
     a.verified("estimate", H(2, 5))
     assert "already verified" in a.refusal("estimate", H(2, 5), 0, 10)          # a replay
-    assert a.refusal("estimate", H(2, 5, b"other"), 0, 10) is None             # another body: checked
+    assert "already verified" in a.refusal("estimate", H(2, 5, b"other"), 0, 10)  # one estimate per step
+    a.verified("mission", H(0, 5))
+    assert a.refusal("mission", H(0, 5, b"other"), 0, 10) is None              # another body: checked
     assert "outside 4..10" in a.refusal("estimate", H(2, 3), 4, 10)
     assert a.refusal("estimate", H(3, 5), 0, 10) is None                       # another link, its own budget
-    assert a.refusal("estimate", H(2, 6), 0, 10) is None                       # third check of (estimate, 2)
+    assert a.refusal("estimate", H(2, 8), 0, 10) is None                       # second check of (estimate, 2)
+    assert a.refusal("estimate", H(2, 9), 0, 10) is None                       # third
     assert "max_per_step 3" in a.refusal("estimate", H(2, 7), 0, 10)
+    assert all(a.refusal("estimate", H(2, s), 0, 10) is None for s in (6, 6, 6, 6, 6))  # awaited: never cut
     assert a.refusal("plan", H(2, 7), 0, 10) is None                           # per topic
     a.begin(6, 6)                                                             # next step: fresh budget...
-    assert a.refusal("estimate", H(2, 7), 0, 10) is None
+    assert a.refusal("estimate", H(2, 8), 0, 10) is None
     assert a.refusal("estimate", H(2, 5), 0, 10) is None                       # ...and step 5 forgotten
-    assert dict(a.dropped) == {"duplicate": 1, "outside": 1, "budget": 1}
+    assert dict(a.dropped) == {"duplicate": 2, "outside": 1, "budget": 1}
 
 
 def test_newer_only_links_drop_what_is_not_newer_than_the_last_verified():

@@ -14,19 +14,25 @@ the UAV a message names, on one receiver) a message is dropped when
 - it was verified before: same (kind, UAV, step, signature). Ed25519 is
   deterministic, so the signature is the digest of the signed bytes: a replay of
   a genuine message is dropped, and so is any other body carrying a signature
-  already verified (it cannot verify: the scheme is strongly unforgeable);
+  already verified (it cannot verify: the scheme is strongly unforgeable). Of the
+  kinds an honest sender sends once per step (ONE_PER_STEP), anything for a
+  (kind, UAV, step) already taken is dropped, whatever its signature;
 - the link has spent its budget, bounds.max_per_step signature checks in the
-  receiver's current step. Genuine traffic needs one per step (more only when
-  a faulty link delivers delayed copies together: keep the budget above
-  link.max_delay + 2). A forger that spends the budget delays that link's
-  genuine message to the next step, at a bounded cost: the trade-off a
-  denial of service leaves (docs/security.md).
+  receiver's current step, on a step the receiver does not await (late or far
+  ahead). The steps it awaits, its current one and the next, are never cut: every
+  candidate is verified until the genuine one is taken, so no forger, however
+  fast, can push a genuine message of those steps out (a forgery with a valid
+  head costs one signature check, about 0.1 ms). Genuine traffic needs one check
+  per step (more only when a faulty link delivers delayed copies together: keep
+  the budget above link.max_delay + 2).
 
 Only messages verified and taken change what is remembered (``verified``), so
 nothing unsigned, and nothing a content check refuses, can shut a link; memory
 is bounded by the window.
 """
 from collections import Counter
+
+ONE_PER_STEP = ("estimate", "plan", "control", "observation")     # an honest sender's kinds, one per step
 
 
 class Admission:
@@ -55,10 +61,11 @@ class Admission:
         if self.newer_only and head.step <= self.last.get(link, -1):
             return self._drop("old", f"{kind} of UAV {head.uav} for step {head.step}, not newer than the last "
                                      f"verified ({self.last[link]})")
-        if (kind, head.uav, head.step, head.signature) in self.seen:
+        if (kind, head.uav, head.step, head.signature) in self.seen or (kind, head.uav, head.step) in self.seen:
             return self._drop("duplicate", f"{kind} of UAV {head.uav} for step {head.step}, already verified "
                                            "(a replay or a duplicate)")
-        if self.checks[link] >= self.max_per_step:
+        awaited = self.step is not None and head.step in (self.step, self.step + 1)
+        if not awaited and self.checks[link] >= self.max_per_step:
             return self._drop("budget", f"{kind} of UAV {head.uav}: over bounds.max_per_step "
                                         f"{self.max_per_step} signature checks this step")
         self.checks[link] += 1
@@ -70,6 +77,8 @@ class Admission:
         self.last[link] = max(head.step, self.last.get(link, -1))
         if not self.newer_only:
             self.seen[(kind, head.uav, head.step, head.signature)] = head.step
+            if kind in ONE_PER_STEP:
+                self.seen[(kind, head.uav, head.step)] = head.step
 
     def _drop(self, category, reason):
         self.dropped[category] += 1
