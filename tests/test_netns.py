@@ -269,7 +269,7 @@ def test_a_crashed_agent_is_restarted_on_its_own_host(namespaces, tmp_path):
         time.sleep(0.1)
     assert os.readlink(f"/proc/{again[0]}/ns/net") == uav3         # the same host, the same address
     stdout, err = p.communicate(timeout=120)
-    assert p.returncode == 0 and "uav3 exited with code -9; restarting it" in err, err + stdout
+    assert p.returncode == 0 and "uav3 killed by SIGKILL; restarting it" in err, err + stdout
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["steps"] == 40 and summary["invariant_violations"] == 0
     assert summary["restarts"]["uav3"] == 1 and summary["agents"]["uav3"]["last_step"] == 39

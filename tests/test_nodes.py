@@ -184,7 +184,8 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         before = (agent.agent.estimator.unexplored.pieces.copy(), dict(agent.agent.estimator.targets))
         for reason, m in bad_estimates(good) + bad_deltas(good):
             n = sum(agent.rejections.counts.values())
-            agent.inbound.admission.checks.clear()      # many in one step: content, not the budget (test_floods)
+            agent.inbound.admission.checks.clear()      # many in one step: content, not the budget (test_floods),
+            agent.inbound.admission.seen.clear()        # nor the one-per-step rule
             agent.on_estimate(signed(keystore, m.sender_id if m.sender_id <= 8 else 2, m, "estimate", m.step))
             assert sum(agent.rejections.counts.values()) == n + 1 and last()[0] == "estimate"
             assert reason in last()[1], (reason, last())
@@ -192,14 +193,17 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
                             ("bad signature from sender 2", signed(keystore, 3, copy.deepcopy(good), "estimate", k)),
                             ("bad signature", signed(keystore, 2, copy.deepcopy(good), "estimate", k - 1))):  # replay
             agent.inbound.admission.checks.clear()
+            agent.inbound.admission.seen.clear()
             agent.on_estimate(raw)
             assert last()[0] == "estimate" and reason in last()[1], (reason, last())
         for reason, inputs in (("must be finite", [float("nan"), 0.0]), ("inputs exceed", [0.0] * 100),
                                ("exceeds", [1.0, 0.0])):
             agent.inbound.admission.checks.clear()
+            agent.inbound.admission.seen.clear()
             agent.on_plan(signed(keystore, 2, mc.plan_msg(2, k, g.agents[2].agent.state, inputs), "plan", k))
             assert last()[0] == "plan" and reason in last()[1], (reason, last())
         far = g.agents[2].agent.state.__class__(1e300, 0.0, 100.0)
+        agent.inbound.admission.seen.clear()
         agent.on_plan(signed(keystore, 2, mc.plan_msg(2, k, far, [0.0, 0.0]), "plan", k))
         assert last()[0] == "plan" and "state.x" in last()[1]
         obs = copy.deepcopy(g.agents[1].last_observation)
@@ -220,6 +224,7 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         # a good message is then accepted: no rejection, and it is kept for fusion
         n = sum(agent.rejections.counts.values())
         agent.inbound.admission.checks.clear()
+        agent.inbound.admission.seen.clear()            # UAV 2's genuine step-k estimate may be in already
         agent.agent_step.estimates.pop((k, 2), None)
         agent.agent_step.fused = False
         agent.on_estimate(signed(keystore, 2, good, "estimate", k))

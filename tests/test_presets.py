@@ -17,7 +17,7 @@ from test_ros_run import resolve
 
 PAPER_AREA = 300.0 * 300.0          # the paper's 7 obstacles and 10 targets on 90,000 m^2
 ALLOWED = ("scenario.", "estimator.region", "estimator.search_area", "bounds.", "fleet", "wait_timeout",
-           "control_timeout", "start_timeout")
+           "control_timeout", "start_timeout", "world_silence_timeout")
 
 
 def _area(region):

@@ -26,7 +26,7 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from uav_search_agent.estimation.estimator import Estimate, EstimatorParams, SetMembershipEstimator
-from uav_search_agent.model.polygons import EMPTY, outer_simplify, vertex_count
+from uav_search_agent.model.polygons import EMPTY, inside, outer_simplify, vertex_count
 from uav_search_agent.model.tiles import TiledSets, Tiling
 from helpers import tiled
 
@@ -112,7 +112,8 @@ def test_estimator_target_sets_after_simplification_contain_the_exact_intersecti
         est.targets[j] = a
         est.fuse(Estimate({j: b}, TiledSets.full(est.tiling, 8)))
         exact = a.intersection(b)
-        assert est.targets[j].covers(exact)
+        assert exact.difference(est.targets[j]).area < 1e-6        # covers, up to GEOS noise
+        assert inside(est.targets[j], a)                           # and stays inside the UAV's own
         assert vertex_count(est.targets[j]) < vertex_count(exact)
 
 
