@@ -54,7 +54,7 @@ class Agent:
         self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
         ids = sorted(fleet) or [uav_id]
         self.planner = make_planner(params.planner, params, self.geometry, self.estimator.unexplored,
-                                    ids.index(uav_id), len(ids), library)
+                                    ids.index(uav_id), len(ids), library, ids)
         self.state = None
         digests = PieceDigests()
         self.sender = DeltaSender(params.sharing, digests)
@@ -88,6 +88,18 @@ class Agent:
         """Work of the next ``plan`` that needs neither the neighbours' estimates
         nor their plans (the SM-MPC's candidate tree), done while waiting for them."""
         self.planner.prepare(self.state)
+
+    def hear(self, sender, step, claims):
+        """The tasks.Claims in a neighbour's plan, whatever its step."""
+        self.planner.hear(sender, step, claims)
+
+    def in_range(self, step, neighbours):
+        """Step ``step`` begins with the UAVs ``neighbours`` in range (the observation's)."""
+        self.planner.in_range(step, neighbours)
+
+    def claims(self):
+        """The tasks.Claims sent with this UAV's plan."""
+        return self.planner.claims()
 
     def plan(self, neighbour_plans=()):
         """u_{i,k:k+h-1} given the plans [(start_state, inputs)] of lower-id neighbours."""

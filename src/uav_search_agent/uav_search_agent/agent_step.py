@@ -4,7 +4,8 @@ tests all drive it.
 
 Per step k (Sec. V): observe -> share the estimate -> fuse the estimates of the
 neighbours named in the observation -> wait for the plans of the lower-id
-neighbours (eq. 24) -> plan. The caller reports arrivals (``observe``,
+neighbours (eq. 24) -> plan. The task claims in every plan (of any neighbour,
+any step) are handed to the agent as they arrive (planning/tasks.py). The caller reports arrivals (``observe``,
 ``receive_estimate``, ``receive_plan``) and then ``poll``s: the step fuses and
 plans as far as its arrivals allow, and without what is missing once the
 deadline has passed (``wait_timeout`` after the observation; in realtime mode at
@@ -83,6 +84,7 @@ class AgentStep:
         self.busy = dict.fromkeys(self.busy, 0.0)
         self.t_observed = self.clock() if self.clock else None
         self._work("estimator", self.agent.observe, state, detections)
+        self.agent.in_range(step, self.neighbours)
         self.share(step, self._work("estimator", self.agent.share, step, self.neighbours))
         self._mark("estimate_out")
         self._work("planner", self.agent.prepare)       # what waits for no neighbour
@@ -98,10 +100,14 @@ class AgentStep:
             self.estimates[(step, sender)] = self.estimates.get((step, sender), ()) + (estimate,)
 
     def receive_plan(self, sender, step, plan):
-        """A neighbour's plan (start_state, inputs) for ``step``."""
+        """A neighbour's plan (start_state, inputs, claims) for ``step``: its claims
+        are heard whatever its step and sender; (start_state, inputs) is kept for
+        the step's plan if it is a lower id's and not late."""
+        start, inputs, claims = plan
+        self.agent.hear(sender, step, claims)
         if sender > self.uav_id or (self.step is not None and step < self.step):
             return          # a broadcast this UAV never uses (Sec. V: only lower ids plan first), or too late
-        self.plans[(step, sender)] = plan
+        self.plans[(step, sender)] = (start, inputs)
 
     # --- progress ----------------------------------------------------------------------
     def timeout(self):

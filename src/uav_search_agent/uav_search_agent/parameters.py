@@ -81,6 +81,8 @@ BOUNDS_DOCS = {
     "bounds.max_target_id": Doc("target ids are 1..this", "", 1, 2**31 - 1),
     "bounds.max_set_vertices": Doc("most vertices of one polygon set", "", 1, 10**7),
     "bounds.max_inputs": Doc("most inputs in one plan (the cover planner shares 64)", "", 1, 1000),
+    "bounds.max_tasks": Doc("task ids in a plan's claims are 0..this - 1, at most this many", "", 1, 100000),
+    "bounds.max_uavs": Doc("most UAVs a plan's news lists (their ids are 0..this - 1)", "", 1, 100000),
     "bounds.max_step": Doc("step numbers are 0..this", "", 1, 2**62),
     "bounds.altitude": Doc("the flight altitude of every state", "m", derived="dynamics.altitude"),
     "bounds.altitude_tolerance": Doc("largest abs(z - altitude) of a state (below the lowest altitude, 20 m)", "m", 0.0, 19.0),
@@ -132,5 +134,9 @@ AGENT_DOCS = {
     "sharing.full_every": Doc("a full estimate at least every so many steps (else only the pieces changed since "
                               "the neighbours last heard: docs/model.md, delta estimates); 1: always full", "steps",
                               1, 100000),
+    "cover.claim_lease": Doc("a UAV's task claims lapse after this long in range without a plan from it "
+                             "(lost-link; docs/model.md, Cover)", "s", 0.5, 3600.0),
+    "cover.claim_timeout": Doc("a UAV's task claims lapse after this long without news of a plan of it "
+                               "(heard, or relayed by the others)", "s", 1.0, 36000.0),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0001, 1.0),
 }

@@ -30,6 +30,8 @@
       max_target_id: 1000
       max_set_vertices: 20000
       max_inputs: 64
+      max_tasks: 1024
+      max_uavs: 1024
       max_step: 10000000
       altitude_tolerance: 10.0
       max_flight_path_angle: 0.1
@@ -79,6 +81,8 @@
       lookahead_candidates: 12
       plan_steps: 64
       straight_tolerance: 0.02
+      claim_lease: 5.0
+      claim_timeout: 45.0
     sharing: {full_every: 20}
     planner: mpc
     uav_id: 1

@@ -14,7 +14,7 @@ from uav_search_world.scenario import Scenario
 
 from .presets import add_preset_argument, load_preset
 from .progress import MissionProgress, human_summary
-from .runner import preset_mission, preset_scenario, run
+from .runner import add_fault_arguments, preset_mission, preset_scenario, run
 
 
 def main(argv=None):
@@ -26,6 +26,7 @@ def main(argv=None):
     ap.add_argument("--planner", choices=("mpc", "lawnmower", "cover"), default="mpc")
     ap.add_argument("--stop-when-certified", action="store_true",
                     help="end the mission once every UAV's phi(Xbar_i) <= 0.1%% of the region")
+    add_fault_arguments(ap)
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
@@ -38,7 +39,12 @@ def main(argv=None):
                 else preset_scenario(preset, args.seed, args.uavs))
     out = args.out or os.path.join("results", f"inprocess-seed{args.seed}")
     params = preset_mission(preset, duration=args.duration, planner=args.planner,
-                            stop_when_certified=args.stop_when_certified)
+                            stop_when_certified=args.stop_when_certified, lose=tuple(args.lose),
+                            join=tuple(args.join))
+    ids = [i for i, _ in scenario.uavs]
+    unknown = sorted({i for i, _ in args.lose + args.join} - set(ids))
+    if unknown:
+        ap.error(f"--lose/--join: UAV(s) {unknown} not in the fleet {ids}")
     steps = int(round(args.duration / params.agent.dynamics.period))
     sets_steps = set(args.sets_steps) if args.sets_steps else (None if args.record_sets else {steps - 1})
     progress = MissionProgress(steps, params.agent.dynamics.period)

@@ -15,6 +15,11 @@ Results in one directory:
                               first planner's first seed at step 191 (as the paper's)
 Resumable: a run is published by renaming its finished directory, so a killed
 Monte Carlo restarted with the same arguments redoes only the missing runs.
+
+UAV faults for every run: ``--lose ID@S`` (its agent stops at S s for good),
+``--join ID@S`` (its agent starts at S s), as inprocess; ``--stop-when-certified``
+ends each run at its certificate (the time to certify is unchanged; the
+unexplored area at later times is then the last value, truth.summarize).
 """
 import argparse
 import json
@@ -34,7 +39,7 @@ from uav_search_world.link_faults import LinkFaultParams
 from .mission_data import read_jsonl
 from .presets import DEFAULT as DEFAULT_PRESET, add_preset_argument, load_preset
 from .progress import hms
-from .runner import MissionParams, preset_mission, preset_scenario, run
+from .runner import MissionParams, add_fault_arguments, preset_mission, preset_scenario, run
 
 MAP_STEP = 191                                   # the paper's Fig. 4
 ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
@@ -70,14 +75,15 @@ def run_dir(out, planner, seed):
     return os.path.join(out, "runs", planner, f"seed{seed:03d}")
 
 
-def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET):
-    """Run one mission into a private directory, then publish it with one rename."""
+def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, **options):
+    """Run one mission into a private directory, then publish it with one rename.
+    ``options``: MissionParams fields set on every run (lose, join, stop_when_certified)."""
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     preset = load_preset(preset_name)
-    _, summary, _ = run(preset_scenario(preset, seed), mission_params(planner, duration, seed, preset), tmp,
-                        record_sets=bool(sets_steps), sets_steps=sets_steps)
+    params = replace(mission_params(planner, duration, seed, preset), **options)
+    _, summary, _ = run(preset_scenario(preset, seed), params, tmp, record_sets=bool(sets_steps), sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
 
@@ -200,6 +206,8 @@ def parse_args(argv):
     ap.add_argument("--link-loss", type=float, nargs="+", default=[], metavar="L",
                     help="also run every planner with this loss probability on the relay (<planner>+loss<L>)")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--stop-when-certified", action="store_true", help="end each run at its certificate")
+    add_fault_arguments(ap)
     add_preset_argument(ap)
     ap.add_argument("--out", default=None, help="results directory (default results/montecarlo, or "
                     "results/montecarlo-<preset> for another preset)")
@@ -231,9 +239,10 @@ def main(argv=None):
     print(f"montecarlo: preset {args.preset}, {total} runs ({len(todo)} to do, {total - len(todo)} done before) with {args.jobs} "
           f"job(s), results in {args.out}", flush=True)
     progress = Progress(total, total - len(todo))
+    options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(one_run, args.out, p, s, args.duration,
-                               map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset)
+                               map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset, **options)
                    for p, s in todo]
         for f in as_completed(futures):
             planner, seed, _ = f.result()

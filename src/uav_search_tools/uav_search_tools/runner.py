@@ -14,7 +14,17 @@ Estimates and plans between UAVs pass through the relay's fault model
 (``link``: loss, delay in steps, duplication; none by default): a delayed
 estimate is fused when it arrives (sound: docs/model.md), a plan that is
 late is of no use and dropped; what the links deliver at step k is all a
-UAV gets before it plans. Deterministic for a seed.
+UAV gets before it plans. Plans go to every neighbour in range: the higher
+ids use them (eq. 24), every UAV hears the task claims in them (tasks.py).
+Deterministic for a seed.
+
+UAV faults (``lose``, ``join``: (uav id, time s) pairs): a UAV lost at t has
+an agent that stops at t for good, one that joins at t an agent that starts
+then (a fresh agent, as a restart). While its agent is silent the world flies
+the UAV on its last input (lost-link, world.World.advance; one that joins
+flies straight on from its start until then), its neighbours in range still
+list it, nothing reaches its agent, and the metrics and the certificate are
+of the UAVs whose agents run ("certify with whoever is left").
 """
 from dataclasses import dataclass, field, replace
 from functools import partial
@@ -36,6 +46,8 @@ class MissionParams:
     planner: str = "mpc"                    # agent.PLANNERS: "mpc", "lawnmower" or "cover"
     check_invariant: bool = True
     stop_when_certified: bool = False       # end the mission at the first certified step (truth.py)
+    lose: tuple = ()                        # ((uav id, time s), ...): its agent stops then, for good
+    join: tuple = ()                        # ((uav id, time s), ...): its agent starts then
     agent: AgentParams = field(default_factory=AgentParams)
     world: WorldParams = field(default_factory=WorldParams)
     link: LinkFaultParams = field(default_factory=LinkFaultParams)
@@ -63,6 +75,15 @@ class Mission:
         self.estimate_bytes = []                  # per UAV and step: WKB bytes of the sets of its delta estimate
         self.union_caches = {}
         self.estimate_links, self.plan_links = FaultyLinks(params.link), FaultyLinks(params.link)
+        self.lost, self.joins = dict(params.lose), dict(params.join)
+        unknown = sorted((set(self.lost) | set(self.joins)) - set(ids))
+        if unknown:
+            raise ValueError(f"lose/join: UAV(s) {unknown} not in the fleet {sorted(ids)}")
+
+    def running(self, k):
+        """The UAVs whose agents run at step k (joined, not lost)."""
+        t = k * self.period
+        return [i for i in sorted(self.agent_steps) if self.joins.get(i, 0.0) <= t < self.lost.get(i, float("inf"))]
 
     def step(self):
         """One lockstep period; returns the per-step record. Everything the links
@@ -71,20 +92,23 @@ class Mission:
         w, k = self.world, self.world.step_index
         self.last_neighbours = neighbours = w.neighbours()     # in range at step k (tests)
         self.inputs = {}
-        for i, agent_step in self.agent_steps.items():
+        running = self.running(k)
+        for i in running:
             obs = w.observe(i)
-            agent_step.observe(k, obs.state, obs.detections, sorted(neighbours[i]))
-        shared = {i: a.estimate() for i, a in self.agents.items()}
+            self.agent_steps[i].observe(k, obs.state, obs.detections, sorted(neighbours[i]))
+        shared = {i: self.agents[i].estimate() for i in running}
         self.last_shared = shared                 # each UAV's whole state at step k (tests, recordings)
         record = self.metrics(k, shared)
         for r, s, delta in self.estimate_links.due(k):
-            self.agent_steps[r].receive_estimate(s, delta.step, delta)
-        for i in sorted(self.agent_steps):
+            if r in shared:
+                self.agent_steps[r].receive_estimate(s, delta.step, delta)
+        for i in running:
             for r, s, (step, plan) in self.plan_links.due(k):
-                self.agent_steps[r].receive_plan(s, step, plan)
+                if r in shared:
+                    self.agent_steps[r].receive_plan(s, step, plan)
             self.agent_steps[i].expire()
         for kind, name in (("estimator", "estimator"), ("mpc", "planner")):
-            self.timing[kind].extend(self.agent_steps[i].busy[name] for i in sorted(self.agent_steps))
+            self.timing[kind].extend(self.agent_steps[i].busy[name] for i in running)
         w.advance(self.inputs)
         return record
 
@@ -94,10 +118,10 @@ class Mission:
         self.estimate_links.submit(step, i, sorted(self.last_neighbours[i]), delta, "estimate")
 
     def _planned(self, i, step, state, inputs):
-        """UAV i's plan, to its higher-id neighbours in range (eq. 24); its first input, to the world."""
+        """UAV i's plan and claims, to its neighbours in range (eq. 24; tasks.py); its first input, to the world."""
         self.inputs[i] = inputs[0]
-        self.plan_links.submit(step, i, [n for n in sorted(self.last_neighbours[i]) if n > i], (step, (state, inputs)),
-                               "plan")
+        plan = (step, (state, inputs, self.agents[i].claims()))
+        self.plan_links.submit(step, i, sorted(self.last_neighbours[i]), plan, "plan")
 
     def metrics(self, k, shared):
         """Fig. 5 metrics and invariant check of the estimates shared at step k
@@ -140,8 +164,32 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
     finally:
         summary = summarize(records, scenario, time.perf_counter() - t0, mission.period)
         summary["planner"] = params.planner
+        if params.lose or params.join:
+            summary["uav_faults"] = {"lose": [list(e) for e in params.lose], "join": [list(e) for e in params.join]}
         summary = writer.finish(outcome(summary, status))
     return records, summary, mission
+
+
+def uav_at(text):
+    """(uav id, time s) of "<id>@<seconds>" (the --lose / --join options), or ValueError."""
+    uav, sep, t = text.partition("@")
+    try:
+        out = (int(uav), float(t))
+    except ValueError:
+        out = None
+    if not sep or out is None or out[0] < 0 or not out[1] >= 0 or out[1] == float("inf"):
+        raise ValueError(f"expected <uav id>@<seconds>, e.g. 3@60, got {text!r}")
+    return out
+
+
+def add_fault_arguments(ap):
+    """--lose and --join (runner.MissionParams.lose / join) on an ArgumentParser."""
+    ap.add_argument("--lose", type=uav_at, action="append", default=[], metavar="ID@S",
+                    help="UAV ID's agent stops at S seconds for good (lost-link: the world flies it on its last "
+                    "input); repeatable")
+    ap.add_argument("--join", type=uav_at, action="append", default=[], metavar="ID@S",
+                    help="UAV ID's agent starts only at S seconds (until then the world flies it straight on "
+                    "from its start); repeatable")
 
 
 def paper_scenario(seed, **overrides):
@@ -160,4 +208,4 @@ def preset_scenario(preset, seed, uavs=None):
     return generate(seed, params.validate(), preset.agent.seeker)
 
 
-__all__ = ["Mission", "MissionParams", "run", "paper_scenario", "preset_mission", "preset_scenario", "Scenario"]
+__all__ = ["Mission", "MissionParams", "run", "uav_at", "add_fault_arguments", "paper_scenario", "preset_mission", "preset_scenario", "Scenario"]

@@ -11,11 +11,12 @@ from uav_search_agent.planning.mpc import SmMpcPlanner
 PLANNERS = ("mpc", "lawnmower", "cover")
 
 
-def make_planner(name, params, geometry, unexplored, index=0, count=1, library=None):
+def make_planner(name, params, geometry, unexplored, index=0, count=1, library=None, fleet=None):
     """The planner ``name`` (one of PLANNERS) of UAV ``index`` of a fleet of
-    ``count``: params is the AgentParams (seeker, dynamics and the planners'
-    groups), geometry the ConeGeometry, unexplored the estimator's tiled sets,
-    library the raster.TemplateLibrary it shares with other planners (or none)."""
+    ``count`` (``fleet``: the sorted UAV ids, default 0..count-1): params is the
+    AgentParams (seeker, dynamics and the planners' groups), geometry the
+    ConeGeometry, unexplored the estimator's tiled sets, library the
+    raster.TemplateLibrary it shares with other planners (or none)."""
     if name == "mpc":
         return SmMpcPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, params.mpc, library)
     if name == "lawnmower":
@@ -23,5 +24,5 @@ def make_planner(name, params, geometry, unexplored, index=0, count=1, library=N
                                 params.tracking)
     if name == "cover":
         return CoverPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, geometry, params.cover,
-                            params.tracking, index, count, library)
+                            params.tracking, index, count, library, fleet)
     raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")

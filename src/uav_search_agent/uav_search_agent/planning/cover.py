@@ -2,10 +2,12 @@
 
 Beyond the paper (Sec. V plans h = 2 steps ahead): each UAV flies one straight
 pass at a cardinal heading at a time, reached by a Dubins path and tracked by
-pure pursuit (tracker.py). Its passes are first the lanes of its share
-(lanes.py: the lane geometry that sees every point from all 8 cones), in the
-order of the shortest Dubins tour from where it is, then the share again
-(``refly_share``), or else the passes with value left in its own sets. Along a
+pure pursuit (tracker.py). Its passes are first the lanes it holds (tasks.py:
+the lanes of lanes.py, the geometry that sees every point from all 8 cones, are
+tasks shared by a sequential auction in id order; it starts with its racetrack
+share and takes over the lanes of a UAV gone silent), in the order of the
+shortest Dubins tour from where it is, then those again (``refly_share``), or
+else the passes with value left in its own sets. Along a
 straight pass the seeker sees, through cone l, the ground at lateral offset e
 in a fixed range of distances ahead [a_min, a_max](l, e) (the footprint
 templates of raster.py), so the value of every pass of one heading (the
@@ -14,8 +16,9 @@ of Xbar_l. Passes may start and end outside the region: that is where the low
 cones see its borders from.
 
 Information used: the UAV's own sets (its observations fused with its
-neighbours' estimates, eqs. 17-20) and, with ``claim_plans``, the lower-id
-neighbours' plans (start_state, inputs), rolled out as eq. (24) does. Its own
+neighbours' estimates, eqs. 17-20), the claims in every neighbour's plan
+(``hear``) and, with ``claim_plans``, the lower-id neighbours' plans
+(start_state, inputs), rolled out as eq. (24) does. Its own
 plan is its next ``plan_steps`` inputs. No ground truth, no central planner;
 deterministic (ties: first heading E, N, W, S, then the lowest row).
 """
@@ -31,6 +34,7 @@ from uav_search_agent.planning import lanes
 from uav_search_agent.planning.dubins import shortest
 from uav_search_agent.planning.lanes import HEADINGS, NAMES
 from uav_search_agent.planning.planner import Planner
+from uav_search_agent.planning.tasks import TaskBook
 from uav_search_agent.planning.raster import DeferredRaster, TemplateLibrary, UnexploredRaster
 from uav_search_agent.planning.tracker import PathFollower, TrackingParams, ahead, route
 from uav_search_agent.parameters import in_range
@@ -46,6 +50,8 @@ class CoverParams:
     lookahead_candidates: int = 12    # passes ranked with their best successor
     plan_steps: int = 64              # inputs in the shared plan (<= bounds.max_inputs, 64)
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
+    claim_lease: float = 5.0          # s in range without a plan from a UAV: its claims lapse (tasks.py)
+    claim_timeout: float = 45.0       # s without news of a plan of a UAV: its claims lapse
 
     def validate(self):
         return in_range(self, "cover.")
@@ -118,6 +124,15 @@ class Pass(NamedTuple):
     value: int              # the unexplored (cone, cell) pairs it clears
     seconds: float          # Dubins approach, lead-in and pass
     ends: tuple             # a lane's (approach, end) (flown whole), or None
+    task: int = None        # a lane's task id (tasks.py), or None
+
+
+class LaneTask(NamedTuple):
+    """A lane as a task: where it lies in the raster's views, and its ends."""
+    heading: int            # index into HEADINGS
+    row: int                # row of the raster's view at that heading
+    lateral: float          # lateral coordinate, m
+    ends: tuple             # (approach pose, end): lanes.lane_ends
 
 
 class Queued(NamedTuple):
@@ -132,7 +147,8 @@ class CoverPlanner(Planner):
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
     def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(),
-                 tracking=TrackingParams(), index=0, count=1, library=None):
+                 tracking=TrackingParams(), index=0, count=1, library=None, fleet=None):
+        """fleet: the sorted UAV ids (fleet[index] is this UAV's; default 0..count-1)."""
         self.params, self.tracking = params.validate(), tracking.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
         self.region, self.index, self.count = unexplored.tiling.region, index, count
@@ -141,6 +157,9 @@ class CoverPlanner(Planner):
         self._bands, self._lanes = {}, {}
         self.follower, self.goal, self.pass_index, self.steps = None, None, 0, 0      # goal: the Pass flown
         self.queue, self._queue_end, self.flown = [], None, set()
+        self.fleet = tuple(fleet) if fleet is not None else tuple(range(count))
+        self.book = TaskBook(self.fleet[index], math.ceil(params.claim_lease / dynamics.period - 1e-9),
+                             math.ceil(params.claim_timeout / dynamics.period - 1e-9))
 
     @property
     def raster(self):
@@ -154,24 +173,48 @@ class CoverPlanner(Planner):
             self._bands[key] = [band(self.templates, k, altitude, min_cells) for k in range(4)]
         return self._bands[key]
 
-    def lane_rows(self, altitude):
-        """(own, all, LaneGeometry): per heading, [(view row, lateral coordinate)] of this UAV's share
-        of the lanes (lanes.py), and of all of them."""
+    def lane_tasks(self, altitude):
+        """(tasks, LaneGeometry): per task (lanes.py's lanes, in their order) its
+        LaneTask; the book's prior claims are the racetrack shares (lanes.share)."""
         key = round(float(altitude), 6)
         if key not in self._lanes:
             found, geom = lanes.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
                                       self.tracking.margin)
-            self._lanes[key] = (self._rows(lanes.share(found, self.index, self.count)), self._rows(found), geom)
+            tasks = [self._task(lane, geom) for lane in found]
+            self._lanes[key] = (tasks, geom)
+            self.book.prior({u: [found.index(lane) for lane in lanes.share(found, n, len(self.fleet))]
+                             for n, u in enumerate(self.fleet)})
         return self._lanes[key]
 
-    def _rows(self, found):
+    def _task(self, lane, geom):
         r = self.raster
-        out = [[] for _ in HEADINGS]
-        for name, c in found:
-            k = NAMES.index(name)
-            i = j = int(math.floor((c - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
-            out[k].append((grid_to_view(k, i, j, r.nx, r.ny)[0], c))
-        return out
+        k = NAMES.index(lane.heading)
+        i = j = int(math.floor((lane.offset - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
+        ends = lanes.lane_ends(self.region, lane, geom, self.tracking.lead_in)
+        return LaneTask(k, grid_to_view(k, i, j, r.nx, r.ny)[0], lane.offset, (ends.approach, ends.end))
+
+    # --- tasks (tasks.py) ------------------------------------------------------------
+    def hear(self, sender, step, claims):
+        """The tasks.Claims in ``sender``'s plan of ``step``."""
+        self.book.hear(sender, step, claims)
+
+    def in_range(self, step, neighbours):
+        """Step ``step`` begins with the UAVs ``neighbours`` in range."""
+        self.book.tick(step, neighbours)
+
+    def claims(self):
+        """The tasks.Claims sent with the plan: the task ids held (none before the first plan), and the news."""
+        return self.book.news()
+
+    def _allocate(self, pose, passes, altitude):
+        """Re-allocate the tasks (tasks.allocate) from ``pose``, with the value of each
+        lane from ``passes`` (per heading, _passes of the current masks)."""
+        tasks, _ = self.lane_tasks(altitude)
+        value = [int(passes[t.heading][0][t.row]) for t in tasks]
+        self.book.allocate({n for n, v in enumerate(value) if v > 0},
+                           lambda n: value[n] > 0 and (tasks[n].heading, tasks[n].row) not in self.flown,
+                           lambda n: shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length,
+                           None if self.goal is None else self.goal.task)
 
     def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
         """The inputs of the next ``plan_steps`` steps along the current pass (the
@@ -215,14 +258,17 @@ class CoverPlanner(Planner):
         if self.params.claim_plans:
             for start, inputs in neighbour_plans:
                 self._claim_plan(masks, start, inputs)
+        pose = (state.x, state.y, state.heading)
+        passes = [self._passes(masks, k, state.z) for k in range(len(HEADINGS))]
+        self._allocate(pose, passes, state.z)
         if not done and self.goal is not None:
             if self.follower.index >= self.pass_index:      # on the pass: fly it to its end
                 return
-            k, row = self.goal.heading, self.goal.row
-            left, _, _ = self._passes(masks, k, state.z)
-            if (k, row) in self.flown or left[row] * 2 >= self.goal.value > 0:
-                return
-        best = self._best((state.x, state.y, state.heading), masks, state.z)
+            k, row, task = self.goal.heading, self.goal.row, self.goal.task
+            if task is None or task in self.book.mine:
+                if (k, row) in self.flown or passes[k][0][row] * 2 >= self.goal.value > 0:
+                    return
+        best = self._best(pose, passes, state.z)
         if best is None:
             self.follower, self.goal = None, None
             return
@@ -329,7 +375,7 @@ class CoverPlanner(Planner):
             rows.append((row, r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell))
         return rows
 
-    def _rate(self, pose, k, row, lat, value, u0, u1, ends=None):
+    def _rate(self, pose, k, row, lat, value, u0, u1, ends=None, task=None):
         """The Pass of view row ``row`` at heading k, flown from ``pose``: score =
         value per second of flight (Dubins approach, lead-in, pass). A lane is
         flown whole (``ends``: its approach pose and end, lanes.lane_ends);
@@ -344,39 +390,38 @@ class CoverPlanner(Planner):
             approach, b = ends
         flight = shortest(pose, approach, self.tracking.turn_radius).length + math.dist(approach[:2], b)
         t = flight / self.dynamics.speed
-        return Pass(value / t, k, row, lat, approach, b, (u0, u1), value, t, ends)
+        return Pass(value / t, k, row, lat, approach, b, (u0, u1), value, t, ends, task)
 
     def _rerate(self, pose, choice):
         """The Pass ``choice`` rated again from ``pose`` (a row's span, already
         widened by ``end_margin``, is widened once more)."""
-        return self._rate(pose, choice.heading, choice.row, choice.lateral, choice.value, *choice.span, choice.ends)
+        return self._rate(pose, choice.heading, choice.row, choice.lateral, choice.value, *choice.span, choice.ends,
+                          choice.task)
 
     def _exit_pose(self, choice):
         return ahead(choice.end, HEADINGS[choice.heading], self.tracking.lookahead)
 
-    def _best(self, pose, masks, altitude):
-        """The next pass: while this UAV's share has lanes it has not flown, the first
-        of them in the order of the shortest Dubins tour (as the lawnmower orders its
-        block); once all are flown, the share again (``refly_share``: flying it keeps
-        the UAV where its neighbours fly, so their estimates reach it), else the best
-        of the lanes with value left, then of every row, by value per second of the
-        pass and of the best pass after it (two-pass look-ahead)."""
-        own, every, geom = self.lane_rows(altitude)
+    def _best(self, pose, passes, altitude):
+        """The next pass: while this UAV holds lanes (tasks.py) it has not flown, the
+        first of them in the order of the shortest Dubins tour (as the lawnmower
+        orders its block); once all are flown, those again (``refly_share``: flying
+        them keeps the UAV where its neighbours fly, so their estimates reach it),
+        else the best of the lanes with value left, then of every row, by value per
+        second of the pass and of the best pass after it (two-pass look-ahead)."""
+        tasks, _ = self.lane_tasks(altitude)
+        held = set(self.book.mine)
         mine, found = [], []
-        for k in range(len(HEADINGS)):
-            value, u0, u1 = self._passes(masks, k, altitude)
-            ours = {row for row, _ in own[k]}
-            for row, lat in every[k]:
-                own_lane = row in ours and (k, row) not in self.flown
-                if value[row] > 0 or own_lane:
-                    ends = lanes.lane_ends(self.region, lanes.Lane(NAMES[k], lat), geom, self.tracking.lead_in)
-                    c = self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]),
-                                   (ends.approach, ends.end))
-                    (mine if own_lane else found).append(c)
-        if not mine and self.params.refly_share and all((k, row) in self.flown for k in range(len(HEADINGS))
-                                                         for row, _ in own[k]):
+        for n in sorted(range(len(tasks)), key=lambda n: tasks[n].heading):     # by heading, E N W S
+            t, (value, u0, u1) = tasks[n], passes[tasks[n].heading]
+            own_lane = n in held and (t.heading, t.row) not in self.flown
+            if value[t.row] > 0 or own_lane:
+                c = self._rate(pose, t.heading, t.row, t.lateral, int(value[t.row]), int(u0[t.row]),
+                               int(u1[t.row]), t.ends, n)
+                (mine if own_lane else found).append(c)
+        if not mine and held and self.params.refly_share and all((tasks[n].heading, tasks[n].row) in self.flown
+                                                                 for n in held):
             self.flown.clear()
-            return self._best(pose, masks, altitude)
+            return self._best(pose, passes, altitude)
         if mine:
             jobs = [lanes.Job(c.approach, self._exit_pose(c)) for c in mine]
             first = mine[lanes.best_order(pose, jobs, self.tracking.turn_radius)[0]]
@@ -384,7 +429,7 @@ class CoverPlanner(Planner):
             return first
         if not found:
             for k in range(len(HEADINGS)):
-                value, u0, u1 = self._passes(masks, k, altitude)
+                value, u0, u1 = passes[k]
                 found.extend(self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]))
                              for row, lat in self._candidates(k, altitude) if value[row] > 0)
         return self._with_next(found) if found else None

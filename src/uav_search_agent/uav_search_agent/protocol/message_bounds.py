@@ -40,6 +40,8 @@ class MessageBounds:
     max_target_id: int = 1000             # target ids are 1..max_target_id (scenario ids are 1..target_count <= 1000)
     max_set_vertices: int = 20000         # vertices of one PolygonSet, all members and rings
     max_inputs: int = 64                  # inputs in one plan: the cover planner shares 64, the SM-MPC h <= 6
+    max_tasks: int = 1024                 # task ids in a plan's claims are 0..max_tasks-1 (a 1 km region: 52 lanes)
+    max_uavs: int = 1024                  # UAVs a plan's news lists (seen_uavs: ids 0..max_uavs-1)
     max_step: int = 10**7                 # step numbers are 0..max_step (10^7 steps of 0.5 s: 58 days)
     altitude: float = 100.0               # the scenario's flight altitude, m
     altitude_tolerance: float = 10.0      # |z - altitude| allowed, m
@@ -161,6 +163,27 @@ def check_inputs(inputs, bounds, dynamics):
     """A plan's input sequence u_{k..k+h-1} as a tuple of floats: at most max_inputs, each bounded."""
     _capped_len("inputs", inputs, bounds.max_inputs, "inputs")
     return tuple(check_input(u, bounds, dynamics, f"input {k}") for k, u in enumerate(inputs))
+
+
+def check_claims(claims, bounds):
+    """A plan's claimed task ids as a tuple of ints: at most max_tasks, each in [0, max_tasks), no repeats."""
+    _capped_len("claims", claims, bounds.max_tasks, "claims")
+    out = tuple(_count("task id", t, bounds.max_tasks - 1) for t in claims)
+    if len(set(out)) != len(out):
+        raise OutOfBounds(f"task {next(t for t in out if out.count(t) > 1)} claimed twice")
+    return out
+
+
+def check_seen(uavs, steps, bounds, step):
+    """A plan's news ((uav, step), ...): at most max_uavs pairs, ids in [0, max_uavs),
+    no repeats, each step no later than the plan's own ``step``."""
+    _capped_len("seen uavs", uavs, bounds.max_uavs, "seen uavs")
+    if _capped_len("seen steps", steps, bounds.max_uavs, "seen steps") != len(uavs):
+        raise OutOfBounds(f"{len(uavs)} seen uavs but {len(steps)} seen steps")
+    ids = [_count("seen uav", u, bounds.max_uavs - 1) for u in uavs]
+    if len(set(ids)) != len(ids):
+        raise OutOfBounds(f"UAV {next(u for u in ids if ids.count(u) > 1)} seen twice")
+    return tuple(zip(ids, (_count("seen step", s, step) for s in steps)))
 
 
 def check_target_ids(ids, bounds):

@@ -170,7 +170,8 @@ class AgentNode(Node):
         self._publish_signed(self.pub_estimate, msg, "estimate", step)
 
     def publish_plan(self, step, state, inputs):
-        self._publish_signed(self.pub_plan, plan_msg(self.uav_id, step, state, inputs, self.stamp), "plan", step)
+        plan = plan_msg(self.uav_id, step, state, inputs, self.stamp, self.agent.claims())
+        self._publish_signed(self.pub_plan, plan, "plan", step)
         self._publish_signed(self.pub_control, control_msg(self.uav_id, step, inputs[0], self.stamp), "control", step)
 
     def publish_readable(self):

@@ -9,8 +9,9 @@ import math
 from uav_search_msgs.msg import ControlCommand, PlannedInputs, UavState as UavStateMsg
 
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, check_input, check_inputs, check_state,
-                                                      check_step, check_target_ids)
+from uav_search_agent.planning.tasks import Claims
+from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, check_claims, check_input, check_inputs,
+                                                      check_seen, check_state, check_step, check_target_ids)
 from uav_search_agent.model.polygons import plain
 from uav_search_agent.protocol.wire import bounded
 from uav_search_agent.ros.codec import MessageError
@@ -48,21 +49,26 @@ class Limits:
         self.bounds, self.dynamics, self.seeker, self.region = bounds, dynamics, seeker, region
 
 
-def plan_msg(uav_id, step, start, inputs, stamp=None):
+def plan_msg(uav_id, step, start, inputs, stamp=None, claims=Claims()):
+    """A PlannedInputs; ``claims``: the planner's tasks.Claims."""
     m = PlannedInputs(uav_id=int(uav_id), step=int(step), start_state=state_msg(uav_id, step, start, stamp),
-                      inputs=[float(u) for u in inputs])
+                      inputs=[float(u) for u in inputs], claims=[int(t) for t in claims.tasks],
+                      seen_uavs=[int(u) for u, _ in claims.seen], seen_steps=[int(s) for _, s in claims.seen])
     return stamped(m, stamp)
 
 
 def plan_from_msg(m, limits):
-    """(start state, inputs) of a PlannedInputs: the start state within reach of
-    the region and in the envelope of ``limits``, the inputs bounded."""
+    """(start state, inputs, tasks.Claims) of a PlannedInputs: the start state
+    within reach of the region and in the envelope of ``limits``, the inputs,
+    the claimed task ids and the news bounded."""
     lim = limits
     start = bounded(check_state, _state_fields(m.start_state), lim.bounds, lim.dynamics, lim.seeker, lim.region)
     inputs = bounded(check_inputs, list(m.inputs), lim.bounds, lim.dynamics)
     if not inputs:
         raise MessageError("plan rejected: no inputs")
-    return UavState(*start), inputs
+    news = Claims(bounded(check_claims, list(m.claims), lim.bounds),
+                  bounded(check_seen, list(m.seen_uavs), list(m.seen_steps), lim.bounds, int(m.step)))
+    return UavState(*start), inputs, news
 
 
 def _state_fields(m):

@@ -1,0 +1,130 @@
+"""The survey as shared tasks: who holds which lane, as one UAV knows it.
+
+Tasks are the lanes of lanes.py, numbered in the order ``lanes.lanes`` lists
+them (every UAV computes the same list). A task's value is what it would still
+clear in the UAV's own fused sets (CoverPlanner: the lane's row value), never a
+flag. Each UAV broadcasts its claims (task ids) with every plan, and the latest
+plan step it knows of each other UAV (heard, or relayed: the time stamps of the
+consensus-based bundle algorithm, which carry news of a UAV across the fleet
+when it is out of range). A claim lapses when its claimer goes silent
+(lost-link): ``lease`` steps in range (the observation lists it as a neighbour)
+without a plan from it, or ``timeout`` steps without news of a plan of it (the
+relay only carries plans within range, and the fleet may split for a while: 36 s
+at most in the paper's scenario). At the start every UAV is taken to hold its
+racetrack share (lanes.share) until it is heard or lapses.
+
+Allocation (``allocate``): a sequential auction in id order (the paper's
+id-ordered plan chain, Sec. V: lower ids plan first and their plans reach the
+higher ids before they plan), a consensus-free greedy single-item auction in
+the sense of Koenig et al., "The power of sequential single-item auctions for
+agent coordination" (AAAI 2006), with the conflict rule of the consensus-based
+bundle algorithm (Choi, Brunet, How 2009): a task claimed by two live UAVs is
+the lower id's. UAV i, knowing the live claims of the others:
+  1. drops the tasks a live lower id also claims;
+  2. with W the work it sees left (its own pending tasks, the valued tasks of
+     the others' claims, and the free ones: valued, held by no live claim) and
+     q = ceil(W / live UAVs), takes free tasks, cheapest Dubins cost from where
+     it is first, while it has fewer than q pending;
+  3. releases its costliest pending task (not the one it flies) when it has
+     more than q and some live UAV holds at least 2 fewer (a UAV that joins).
+Claims only route the fleet; the guarantee never depends on them.
+"""
+import math
+from typing import NamedTuple
+
+
+class Allocation(NamedTuple):
+    """What ``allocate`` decided: the tasks held after it, and the changes."""
+    mine: tuple             # task ids held, in the order acquired
+    taken: tuple            # free tasks acquired now
+    dropped: tuple          # lost to a lower id, or released
+
+
+class Claims(NamedTuple):
+    """What travels with a plan (PlannedInputs.claims, seen_uavs, seen_steps)."""
+    tasks: tuple = ()       # the task ids the sender holds
+    seen: tuple = ()        # ((uav, step), ...): the latest plan step of each other UAV the sender knows of
+
+
+class TaskBook:
+    """UAV ``uav_id``'s view of the claims: the last claims heard from each other
+    UAV, the latest step it is known to have planned (heard, or relayed in the
+    others' ``seen``), the steps it was in range since last heard, and its own."""
+
+    def __init__(self, uav_id, lease_steps, timeout_steps):
+        """``lease_steps``: steps in range without a plan after which a claimer's claims
+        lapse; ``timeout_steps``: steps without news of a plan after which they lapse."""
+        self.uav_id, self.lease, self.timeout = uav_id, lease_steps, timeout_steps
+        self.mine, self.claims, self.fresh, self.quiet, self.last_step = None, {}, {}, {}, {}
+        self.now = 0
+
+    def prior(self, initial):
+        """The prior claims {uav: task ids} (the racetrack shares) of the UAVs not heard yet, as of now."""
+        if self.mine is None:
+            self.mine = tuple(initial.get(self.uav_id, ()))
+        for j, c in initial.items():
+            if j != self.uav_id and j not in self.claims:
+                self.claims[j], self.quiet[j] = frozenset(c), 0
+                self.fresh[j] = max(self.fresh.get(j, self.now), self.now)
+
+    def hear(self, sender, step, claims):
+        """The Claims in ``sender``'s plan of ``step``; those of an older plan than one heard are ignored."""
+        if sender == self.uav_id:
+            return
+        for j, s in ((sender, step),) + tuple(claims.seen):       # news of a UAV not known is not kept
+            if j != self.uav_id and (j == sender or j in self.claims) and s > self.fresh.get(j, -1):
+                self.fresh[j] = s
+        if step < self.last_step.get(sender, -1):
+            return
+        self.last_step[sender] = step
+        self.claims[sender], self.quiet[sender] = frozenset(claims.tasks), 0
+
+    def tick(self, step, in_range):
+        """Step ``step`` of this UAV begins, with the UAVs ``in_range`` (its observation's neighbours)."""
+        self.now = step
+        for j in in_range:
+            if j in self.quiet:
+                self.quiet[j] += 1
+
+    def live(self):
+        """{uav: claims} of the others not silent (module docstring)."""
+        return {j: c for j, c in self.claims.items()
+                if self.quiet[j] <= self.lease and self.now - self.fresh.get(j, self.now) <= self.timeout}
+
+    def news(self):
+        """The Claims this UAV sends: its tasks, and what it knows of the others' latest plans."""
+        return Claims(tuple(sorted(self.mine or ())), tuple(sorted(self.fresh.items())))
+
+    def allocate(self, valued, pending, cost, keep=None):
+        """Run ``allocate`` on this book and hold its result."""
+        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep)
+        self.mine = out.mine
+        return out
+
+
+def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
+    """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
+    ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
+    left in its sets; ``pending(t)``: its own task t is still to fly; ``cost(t)``:
+    Dubins cost of task t from where it is; ``keep``: the task it flies (never released)."""
+    lower = set().union(*(c for j, c in held.items() if j < uav_id))
+    dropped = [t for t in mine if t in lower]
+    mine = [t for t in mine if t not in lower]
+    claimed = set(mine).union(*held.values())
+    free = sorted(t for t in valued if t not in claimed)
+    loads = [len(c & valued) for c in held.values()]
+    todo = [t for t in mine if pending(t)]
+    quota = math.ceil((len(todo) + sum(loads) + len(free)) / (1 + len(held)))
+    taken = []
+    while free and len(todo) < quota:
+        t = min(free, key=lambda t: (cost(t), t))
+        free.remove(t)
+        taken.append(t)
+        todo.append(t)
+    mine += taken
+    spare = [t for t in todo if t != keep]
+    if len(todo) > quota and spare and loads and min(loads) < len(todo) - 1:
+        t = max(spare, key=lambda t: (cost(t), t))
+        mine.remove(t)
+        dropped.append(t)
+    return Allocation(tuple(mine), tuple(taken), tuple(dropped))
