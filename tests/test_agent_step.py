@@ -35,6 +35,22 @@ class FakeAgent:
         self.calls.append(("plan", list(neighbour_plans)))
         return (0.1, 0.2)
 
+    def in_range(self, step, neighbours):
+        self.calls.append(("in_range", step, tuple(neighbours)))
+
+    def hear(self, sender, step, claims):
+        self.calls.append(("hear", sender, step, claims))
+
+
+def plan(name):
+    """A neighbour's plan (start_state, inputs, claims) named ``name``."""
+    return (name, "u", ("claims", name))
+
+
+def kept(name):
+    """What the step keeps of it for the planner: (start_state, inputs)."""
+    return (name, "u")
+
 
 class Clock:
     def __init__(self):
@@ -63,17 +79,18 @@ def planned_with(agent):
 def test_a_step_shares_then_fuses_every_neighbour_then_plans_after_the_lower_ids():
     step, agent, out, _ = make(uav_id=2)
     step.observe(5, "x5", {}, (1, 3))
-    assert out == [("share", 5, ("delta", 2, 5))] and agent.calls == [("observe", "x5"), ("prepare",)]
+    assert out == [("share", 5, ("delta", 2, 5))] and agent.calls == [("observe", "x5"), ("in_range", 5, (1, 3)),
+                                                                 ("prepare",)]
     step.receive_estimate(3, 5, "d3")
     assert not step.poll() and fused(agent) == []                  # waits for UAV 1's estimate
     step.receive_estimate(1, 5, "d1")
     assert not step.poll() and step.fused
     assert fused(agent) == [(1, "d1"), (3, "d3")]                   # (step, sender) order, not arrival order
-    step.receive_plan(3, 5, "p3")                                    # a higher id: never used
+    step.receive_plan(3, 5, plan("p3"))                              # a higher id: never used
     assert not step.poll() and not step.planned                     # waits for UAV 1's plan only
-    step.receive_plan(1, 5, "p1")
+    step.receive_plan(1, 5, plan("p1"))
     assert step.poll() and step.planned
-    assert planned_with(agent) == [["p1"]] and out[-1] == ("planned", 5, "x5", (0.1, 0.2))
+    assert planned_with(agent) == [[kept("p1")]] and out[-1] == ("planned", 5, "x5", (0.1, 0.2))
     assert not step.poll() and len(out) == 2                        # a step is planned once
     assert step.late_fused == 0 and step.waits_timed_out == 0
 
@@ -91,15 +108,15 @@ def test_estimates_and_plans_of_the_next_step_before_its_observation_are_kept_fo
     step.observe(5, "x5", {}, (1, 2))
     step.receive_estimate(1, 5, "d1")
     step.receive_estimate(2, 6, "early2")          # step 6, while at step 5
-    step.receive_plan(1, 6, "early-p1")
-    step.receive_plan(2, 6, "early-p2")
+    step.receive_plan(1, 6, plan("early-p1"))
+    step.receive_plan(2, 6, plan("early-p2"))
     assert not step.poll()
     assert step.expire() and fused(agent) == [(1, "d1"), (2, "early2")]   # every estimate held is fused...
     assert planned_with(agent) == [[]]
     step.observe(6, "x6", {}, (2,))                               # UAV 1 is no neighbour at step 6
     assert step.poll()                                            # nothing else to wait for
     assert fused(agent)[-1] == (2, "early2")                      # ...and an early one again at its step
-    assert planned_with(agent)[-1] == ["early-p2"]                # not UAV 1's: no neighbour at step 6
+    assert planned_with(agent)[-1] == [kept("early-p2")]                # not UAV 1's: no neighbour at step 6
 
 
 def test_late_estimates_are_fused_when_they_come_and_late_plans_dropped():
@@ -110,10 +127,10 @@ def test_late_estimates_are_fused_when_they_come_and_late_plans_dropped():
     step.receive_estimate(1, 4, "old")                            # an earlier step
     step.receive_estimate(3, 5, "unasked")                        # this step, once fused
     assert fused(agent)[1:] == [(1, "old"), (3, "unasked")] and step.late_fused == 2
-    step.receive_plan(1, 4, "stale")                              # too late to be of use
+    step.receive_plan(1, 4, plan("stale"))                              # too late to be of use
     assert not step.poll() and step.plans == {}
-    step.receive_plan(1, 5, "p1")
-    assert step.poll() and planned_with(agent) == [["p1"]]
+    step.receive_plan(1, 5, plan("p1"))
+    assert step.poll() and planned_with(agent) == [[kept("p1")]]
 
 
 def test_every_copy_held_is_fused_in_step_and_sender_order_each_in_arrival_order():
@@ -199,3 +216,16 @@ def test_stats_name_the_counts_and_phases():
     stats = step.stats({"estimate": 1})
     assert stats["uav"] == 2 and stats["last_step"] == 0 and stats["rejections"] == {"estimate": 1}
     assert stats["step_phases_ms"]["planned"]["count"] == 1 and stats["late_fused"] == stats["waits_timed_out"] == 0
+
+
+def test_the_claims_of_every_plan_are_heard_whatever_its_sender_and_step():
+    """A higher id's plan, and a late one, are of no use to the plan chain, but
+    their task claims reach the agent (planning/tasks.py); the step tells the
+    agent who is in range as it begins."""
+    step, agent, out, _ = make()
+    step.observe(5, "x5", {}, (1, 3))
+    step.receive_plan(3, 5, plan("p3"))
+    step.receive_plan(1, 4, plan("late"))
+    assert ("in_range", 5, (1, 3)) in agent.calls
+    assert [c[1:] for c in agent.calls if c[0] == "hear"] == [(3, 5, ("claims", "p3")), (1, 4, ("claims", "late"))]
+    assert step.plans == {}

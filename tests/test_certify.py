@@ -159,3 +159,30 @@ def test_cover_discounts_what_a_neighbours_plan_will_see():
     cols = np.nonzero(seen.any(axis=(0, 1)))[0]
     x = p.raster.x0 + (cols + 0.5) * p.raster.cell
     assert x.max() == 297.5          # then straight on, past the plan's end, to the far border
+
+
+def test_three_uavs_certify_a_small_region_after_the_fourth_stops():
+    """UAV 4's agent stops at 20 s for good (the world flies it on, lost-link): the
+    other three take over its lanes (tasks.py) and certify; the certificate and
+    the metrics are theirs, and its lanes are held by them at the end."""
+    from uav_search_tools.runner import MissionParams, run
+    from uav_search_world.scenario import ScenarioParams, generate
+    sc = generate(5, ScenarioParams(region=(0.0, 0.0, 150.0, 150.0), uav_start_region=(0.0, 0.0, 150.0, 150.0),
+                                    obstacle_count=2, target_count=3, uav_count=4))
+    records, summary, mission = run(sc, MissionParams(duration=400.0, planner="cover", stop_when_certified=True,
+                                                      lose=((4, 20.0),)))
+    assert summary["time_to_certify"] is not None and summary["invariant_violations"] == 0
+    assert summary["uav_faults"] == {"lose": [[4, 20.0]], "join": []}
+    assert mission.running(records[-1]["step"]) == [1, 2, 3] and sorted(mission.last_shared) == [1, 2, 3]
+    lost = set(mission.agents[4].planner.book.mine)
+    held = set().union(*(mission.agents[i].planner.book.mine for i in (1, 2, 3)))
+    assert lost and lost <= held
+    assert mission.agent_steps[4].step == 39          # its last step: 19.5 s
+
+
+def test_uav_at_parses_the_fault_options_and_refuses_bad_ones():
+    from uav_search_tools.runner import uav_at
+    assert uav_at("3@60") == (3, 60.0)
+    for bad in ("3", "x@1", "3@-1", "3@inf", "@5"):
+        with pytest.raises(ValueError):
+            uav_at(bad)

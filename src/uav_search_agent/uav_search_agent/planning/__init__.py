@@ -4,6 +4,7 @@ mpc.py is the paper's SM-MPC; lawnmower.py the survey baseline; cover.py the
 certifying planner. They share the raster of the unexplored sets (raster.py),
 the survey lanes (lanes.py) and the route tracker (tracker.py, dubins.py).
 """
+from uav_search_agent.model.area import search_area
 from uav_search_agent.planning.cover import CoverPlanner
 from uav_search_agent.planning.lawnmower import LawnmowerPlanner
 from uav_search_agent.planning.mpc import SmMpcPlanner
@@ -24,5 +25,6 @@ def make_planner(name, params, geometry, unexplored, index=0, count=1, library=N
                                 params.tracking)
     if name == "cover":
         return CoverPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, geometry, params.cover,
-                            params.tracking, index, count, library, fleet)
+                            params.tracking, index, count, library, fleet,
+                            search_area(params.estimator) if params.estimator.search_area else None)
     raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")

@@ -147,11 +147,12 @@ class CoverPlanner(Planner):
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
     def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(),
-                 tracking=TrackingParams(), index=0, count=1, library=None, fleet=None):
-        """fleet: the sorted UAV ids (fleet[index] is this UAV's; default 0..count-1)."""
+                 tracking=TrackingParams(), index=0, count=1, library=None, fleet=None, area=None):
+        """fleet: the sorted UAV ids (fleet[index] is this UAV's; default 0..count-1);
+        area: X_T (model/area.py) when it is not the region box, else None."""
         self.params, self.tracking = params.validate(), tracking.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
-        self.region, self.index, self.count = unexplored.tiling.region, index, count
+        self.region, self.index, self.count, self.area = unexplored.tiling.region, index, count, area
         self._deferred = DeferredRaster(CoverRaster, unexplored, params.cell, seeker)
         self.templates = (library or TemplateLibrary()).templates(seeker, cones, params.cell, 360)
         self._bands, self._lanes = {}, {}
@@ -179,7 +180,7 @@ class CoverPlanner(Planner):
         key = round(float(altitude), 6)
         if key not in self._lanes:
             found, geom = lanes.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
-                                      self.tracking.margin)
+                                      self.tracking.margin, self.area)
             tasks = [self._task(lane, geom) for lane in found]
             self._lanes[key] = (tasks, geom)
             self.book.prior({u: [found.index(lane) for lane in lanes.share(found, n, len(self.fleet))]
@@ -190,7 +191,7 @@ class CoverPlanner(Planner):
         r = self.raster
         k = NAMES.index(lane.heading)
         i = j = int(math.floor((lane.offset - (r.y0 if k in (0, 2) else r.x0)) / r.cell))
-        ends = lanes.lane_ends(self.region, lane, geom, self.tracking.lead_in)
+        ends = lanes.lane_ends(self.region, lane, geom, self.tracking.lead_in, self.area)
         return LaneTask(k, grid_to_view(k, i, j, r.nx, r.ny)[0], lane.offset, (ends.approach, ends.end))
 
     # --- tasks (tasks.py) ------------------------------------------------------------

@@ -16,7 +16,11 @@ F_l cap {lateral = e} is at least V T. Hence, with the tracking margin m:
   - exit: it ends max(0, min_l d_max,l - V T - m) before the far border
     (some sample sees the far border at distance <= d_max,l).
 Every point is then seen from each of the 8 cones: lanes flown east, north,
-west and south, 2 cones each. The lanes (4 headings x lanes) are split into
+west and south, 2 cones each. A region X_T that is not its box (model/area.py:
+concave, with holes): a lane's borders are the extent of X_T within its strip
+(offset +- s/2), and a lane whose strip misses X_T is dropped; the argument
+above holds with those borders, so X_T is covered exactly (a lane flies on
+over a hole). The lanes (4 headings x lanes) are split into
 contiguous blocks, one per UAV (``share``), each flown in the order of the
 shortest total Dubins length (``best_order``).
 """
@@ -25,7 +29,7 @@ import itertools
 import math
 from typing import NamedTuple
 
-from shapely.geometry import LineString
+from shapely.geometry import LineString, box
 
 from uav_search_agent.model.dynamics import UavState
 from uav_search_agent.planning.dubins import shortest
@@ -61,6 +65,7 @@ class LaneGeometry:
     entry: float           # m before the near border where a lane starts
     exit: float            # m before the far border where it may end
     forward_cones: tuple   # cone indices seen along the lane's axis, for heading east
+    half_spacing: float = 0.0  # s / 2, m: half the strip a lane is flown for (its lateral reach)
 
 
 def forward_interval(part, e):
@@ -104,9 +109,10 @@ def swath(geometry, seeker, dynamics, altitude, margin):
     return w, forward, parts, step
 
 
-def lanes(region, geometry, seeker, dynamics, altitude, margin):
+def lanes(region, geometry, seeker, dynamics, altitude, margin, area=None):
     """(lane list, LaneGeometry): the east-west lanes first (each flown west then
-    east), then the north-south ones."""
+    east), then the north-south ones; with ``area`` (X_T, a shapely polygon in
+    ``region``), only those whose strip meets it."""
     w, forward, parts, step = swath(geometry, seeker, dynamics, altitude, margin)
     x0, y0, x1, y1 = region
     out, spacing = [], {}
@@ -118,14 +124,32 @@ def lanes(region, geometry, seeker, dynamics, altitude, margin):
     half = max(spacing.values()) / 2
     d_min = max(forward_interval(parts[l], e).near for l in forward for e in (-half, 0.0, half))
     d_max = min(forward_interval(parts[l], e).far for l in forward for e in (-half, 0.0, half))
-    geom = LaneGeometry(w, d_min + margin, max(0.0, d_max - step - margin), forward)
+    geom = LaneGeometry(w, d_min + margin, max(0.0, d_max - step - margin), forward, half)
+    if area is not None:
+        out = [lane for lane in out if strip_extent(area, lane, half) is not None]
     return out, geom
 
 
-def lane_ends(region, lane, geom, lead_in):
-    """Where ``lane`` starts and ends, and its approach pose ``lead_in`` metres before the start."""
+def strip_extent(area, lane, half):
+    """(low, high) along ``lane``'s axis of ``area`` within its strip (offset +- half), or None."""
+    d, c = lane
+    x0, y0, x1, y1 = area.bounds
+    strip = box(x0 - 1.0, c - half, x1 + 1.0, c + half) if d in ("E", "W") else box(c - half, y0 - 1.0, c + half, y1 + 1.0)
+    cut = area.intersection(strip)
+    if cut.is_empty or cut.area <= 0.0:
+        return None
+    a0, b0, a1, b1 = cut.bounds
+    return (a0, a1) if d in ("E", "W") else (b0, b1)
+
+
+def lane_ends(region, lane, geom, lead_in, area=None):
+    """Where ``lane`` starts and ends, and its approach pose ``lead_in`` metres before the
+    start: at the borders of ``region``, or of ``area`` (X_T) within its strip if given."""
     x0, y0, x1, y1 = region
     d, c = lane
+    if area is not None:
+        lo, hi = strip_extent(area, lane, geom.half_spacing)
+        x0, x1, y0, y1 = (lo, hi, y0, y1) if d in ("E", "W") else (x0, x1, lo, hi)
     h = HEADINGS[NAMES.index(d)]
     if d in ("E", "W"):
         near, far = (x0, x1) if d == "E" else (x1, x0)

@@ -21,12 +21,11 @@ agent coordination" (AAAI 2006), with the conflict rule of the consensus-based
 bundle algorithm (Choi, Brunet, How 2009): a task claimed by two live UAVs is
 the lower id's. UAV i, knowing the live claims of the others:
   1. drops the tasks a live lower id also claims;
-  2. with W the work it sees left (its own pending tasks, the valued tasks of
-     the others' claims, and the free ones: valued, held by no live claim) and
-     q = ceil(W / live UAVs), takes free tasks, cheapest Dubins cost from where
-     it is first, while it has fewer than q pending;
-  3. releases its costliest pending task (not the one it flies) when it has
-     more than q and some live UAV holds at least 2 fewer (a UAV that joins).
+  2. takes its fair share ceil(F / live UAVs) of the F free tasks (valued, held
+     by no live claim), cheapest Dubins cost from where it is first, unless it
+     has more tasks pending than some live UAV holds (valued, as it sees them);
+  3. releases its costliest pending task (not the one it flies) when some live
+     UAV holds at least 2 fewer (a UAV that joins): then it does not take it back.
 Claims only route the fleet; the guarantee never depends on them.
 """
 import math
@@ -112,18 +111,17 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
     mine = [t for t in mine if t not in lower]
     claimed = set(mine).union(*held.values())
     free = sorted(t for t in valued if t not in claimed)
-    loads = [len(c & valued) for c in held.values()]
+    least = min((len(c & valued) for c in held.values()), default=math.inf)
     todo = [t for t in mine if pending(t)]
-    quota = math.ceil((len(todo) + sum(loads) + len(free)) / (1 + len(held)))
     taken = []
-    while free and len(todo) < quota:
-        t = min(free, key=lambda t: (cost(t), t))
-        free.remove(t)
-        taken.append(t)
-        todo.append(t)
+    if len(todo) <= least:
+        for _ in range(math.ceil(len(free) / (1 + len(held)))):
+            taken.append(min(free, key=lambda t: (cost(t), t)))
+            free.remove(taken[-1])
     mine += taken
+    todo += taken
     spare = [t for t in todo if t != keep]
-    if len(todo) > quota and spare and loads and min(loads) < len(todo) - 1:
+    if spare and least < len(todo) - 1:
         t = max(spare, key=lambda t: (cost(t), t))
         mine.remove(t)
         dropped.append(t)

@@ -1,0 +1,141 @@
+"""The survey as shared tasks (planning/tasks.py): the allocation converges to a
+conflict-free assignment over a faulty relay, a silent UAV's tasks are
+re-claimed, and the lanes follow a region that is not its box."""
+import math
+
+import shapely
+from shapely.geometry import Polygon
+
+from uav_search_agent.model.dynamics import DynamicsParams, UavState
+from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
+from uav_search_agent.planning import lanes
+from uav_search_agent.planning.lanes import HEADINGS, NAMES
+from uav_search_agent.planning.tasks import Claims, TaskBook
+from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
+
+TASKS = 20
+FLEET = (1, 2, 3, 4)
+
+
+def positions(uav):
+    """A fixed cost of each task for each UAV (its distance to it)."""
+    return lambda t: abs(5.0 * t - 25.0 * uav) + 0.1 * t
+
+
+def run_fleet(books, steps, links, valued, running=None, first=0):
+    """Every step: each running UAV (in id order) hears what the links deliver,
+    allocates, and sends its Claims to all the others through ``links``."""
+    for k in range(first, first + steps):
+        alive = [i for i in books if running is None or running(i, k)]
+        for i in alive:
+            books[i].tick(k, [j for j in FLEET if j != i])
+        for i in alive:
+            for r, s, (step, claims) in links.due(k):
+                if r in alive:
+                    books[r].hear(s, step, claims)
+            books[i].allocate(valued, lambda t: True, positions(i))
+            links.submit(k, i, [j for j in FLEET if j != i], (k, books[i].news()), "plan")
+
+
+def holders(books, alive):
+    out = {}
+    for i in alive:
+        for t in books[i].mine:
+            out.setdefault(t, []).append(i)
+    return out
+
+
+def test_allocation_converges_conflict_free_under_loss_delay_and_duplication():
+    """From no prior claims at all (every UAV starts empty), over 30% loss, up to
+    3 steps of delay and 10% duplication: every task is held by exactly one UAV,
+    in fair shares, and the assignment then stays put."""
+    links = FaultyLinks(LinkFaultParams(loss=0.3, max_delay=3, duplication=0.1, seed=7))
+    books = {i: TaskBook(i, 10, 90) for i in FLEET}
+    for b in books.values():
+        b.prior({i: () for i in FLEET})
+    valued = set(range(TASKS))
+    run_fleet(books, 60, links, valued)
+    held = holders(books, FLEET)
+    assert sorted(held) == list(range(TASKS)) and all(len(v) == 1 for v in held.values())
+    assert all(4 <= len(books[i].mine) <= 6 for i in FLEET)
+    before = {i: books[i].mine for i in FLEET}
+    run_fleet(books, 40, links, valued, first=60)
+    assert {i: books[i].mine for i in FLEET} == before
+
+
+def test_a_silent_uavs_tasks_are_reclaimed_within_the_lease():
+    """UAV 3 stops at step 20: after the lease (10 steps in range without a plan)
+    the others hold its tasks between them, each once, and UAV 3's are gone."""
+    links = FaultyLinks(LinkFaultParams(loss=0.3, seed=3))
+    books = {i: TaskBook(i, 10, 90) for i in FLEET}
+    shares = {i: tuple(range(5 * (i - 1), 5 * i)) for i in FLEET}
+    for b in books.values():
+        b.prior(shares)
+    valued = set(range(TASKS))
+    run_fleet(books, 20, links, valued)
+    assert {i: set(books[i].mine) for i in FLEET} == {i: set(s) for i, s in shares.items()}
+    run_fleet(books, 16, links, valued, running=lambda i, k: i != 3, first=20)
+    held = holders(books, (1, 2, 4))
+    assert sorted(held) == list(range(TASKS)) and all(len(v) == 1 for v in held.values())
+    assert 3 not in books[1].live()
+
+
+def test_a_uav_that_joins_takes_a_share_and_old_news_is_ignored():
+    """UAV 4 starts at step 40 with nothing: the others release tasks to it; a
+    delayed copy of an older plan does not undo newer claims."""
+    links = FaultyLinks(LinkFaultParams())
+    books = {i: TaskBook(i, 10, 90) for i in FLEET}
+    for b in books.values():
+        b.prior({i: () for i in FLEET})
+    valued = set(range(TASKS))
+    run_fleet(books, 40, links, valued, running=lambda i, k: i != 4)
+    assert len(books[4].mine) == 0 and sum(len(books[i].mine) for i in (1, 2, 3)) == TASKS
+    run_fleet(books, 60, links, valued, first=40)
+    assert all(len(books[i].mine) >= 4 for i in FLEET)
+    held = holders(books, FLEET)
+    assert all(len(v) == 1 for v in held.values())
+    b = books[1]
+    now = b.claims[2]
+    b.hear(2, 0, Claims((0, 1, 2), ()))
+    assert b.claims[2] == now
+
+
+def l_shape():
+    return Polygon([(0, 0), (160, 0), (160, 70), (70, 70), (70, 160), (0, 160)])
+
+
+def with_hole():
+    return Polygon([(0, 0), (160, 0), (160, 160), (0, 160)], [[(60, 60), (100, 60), (100, 100), (60, 100)]])
+
+
+def test_lanes_follow_the_region_and_their_footprints_cover_it_exactly():
+    """For an L-shaped region and one with a hole: every lane's straight pass
+    (start to end, a sample every V T) removes the exact per-cone footprints
+    F_{i,l} from X_T; nothing of any cone's set is left, lanes whose strip misses
+    X_T are dropped, and the lanes end at the extent of X_T in their strip."""
+    dyn, seeker, g = DynamicsParams(), SeekerParams(), ConeGeometry()
+    for area in (l_shape(), with_hole()):
+        region = area.bounds
+        found, geom = lanes.lanes(region, g, seeker, dyn, 100.0, 2.0, area)
+        every, _ = lanes.lanes(region, g, seeker, dyn, 100.0, 2.0)
+        assert set(found) <= set(every)
+        left = [area] * len(g.cones)
+        for lane in found:
+            ends = lanes.lane_ends(region, lane, geom, 10.0, area)
+            h = HEADINGS[NAMES.index(lane.heading)]
+            length = math.dist(ends.start, ends.end)
+            n = int(math.ceil(length / (dyn.speed * dyn.period))) + 1
+            for k in range(n + 1):
+                d = k * dyn.speed * dyn.period
+                s = UavState(ends.start[0] + d * math.cos(h), ends.start[1] + d * math.sin(h), heading=h)
+                _, parts = g.cone_footprints(s, seeker)
+                left = [a.difference(p) for a, p in zip(left, parts)]
+        assert [round(a.area, 9) for a in left] == [0.0] * len(g.cones)
+    found, _ = lanes.lanes((0, 0, 160, 160), g, seeker, dyn, 100.0, 2.0, l_shape())
+    every, geom = lanes.lanes((0, 0, 160, 160), g, seeker, dyn, 100.0, 2.0)
+    east = [lane for lane in every if lane.heading == "E"]
+    top = max(east, key=lambda lane: lane.offset)
+    if top.offset - geom.half_spacing >= 70:              # a strip over the missing corner only
+        ends = lanes.lane_ends((0, 0, 160, 160), top, geom, 10.0, l_shape())
+        assert ends.end[0] < 160 - geom.exit - 1.0
+    assert shapely.area(l_shape()) == 160 * 70 + 70 * 90
