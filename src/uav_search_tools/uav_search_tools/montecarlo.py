@@ -75,15 +75,16 @@ def run_dir(out, planner, seed):
     return os.path.join(out, "runs", planner, f"seed{seed:03d}")
 
 
-def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, **options):
+def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, uavs=None, **options):
     """Run one mission into a private directory, then publish it with one rename.
-    ``options``: MissionParams fields set on every run (lose, join, stop_when_certified)."""
+    ``uavs``: the fleet size (default the preset's); ``options``: MissionParams
+    fields set on every run (lose, join, stop_when_certified)."""
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     preset = load_preset(preset_name)
     params = replace(mission_params(planner, duration, seed, preset), **options)
-    _, summary, _ = run(preset_scenario(preset, seed), params, tmp, record_sets=bool(sets_steps), sets_steps=sets_steps)
+    _, summary, _ = run(preset_scenario(preset, seed, uavs), params, tmp, record_sets=bool(sets_steps), sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
 
@@ -207,6 +208,7 @@ def parse_args(argv):
                     help="also run every planner with this loss probability on the relay (<planner>+loss<L>)")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--stop-when-certified", action="store_true", help="end each run at its certificate")
+    ap.add_argument("--uavs", type=int, default=None, help="number of UAVs (default: the preset's)")
     add_fault_arguments(ap)
     add_preset_argument(ap)
     ap.add_argument("--out", default=None, help="results directory (default results/montecarlo, or "
@@ -239,7 +241,8 @@ def main(argv=None):
     print(f"montecarlo: preset {args.preset}, {total} runs ({len(todo)} to do, {total - len(todo)} done before) with {args.jobs} "
           f"job(s), results in {args.out}", flush=True)
     progress = Progress(total, total - len(todo))
-    options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified)
+    options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified,
+                   uavs=args.uavs)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(one_run, args.out, p, s, args.duration,
                                map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset, **options)
