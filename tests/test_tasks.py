@@ -139,3 +139,19 @@ def test_lanes_follow_the_region_and_their_footprints_cover_it_exactly():
         ends = lanes.lane_ends((0, 0, 160, 160), top, geom, 10.0, l_shape())
         assert ends.end[0] < 160 - geom.exit - 1.0
     assert shapely.area(l_shape()) == 160 * 70 + 70 * 90
+
+
+def test_claims_and_news_in_a_plan_are_bounded():
+    """message_bounds: at most max_tasks task ids in [0, max_tasks), none twice;
+    news pairs of equal length, ids below max_uavs, steps not after the plan's."""
+    import pytest
+    from uav_search_agent.protocol.message_bounds import MessageBounds, OutOfBounds, check_claims, check_seen
+    b = MessageBounds(max_tasks=8, max_uavs=4)
+    assert check_claims([0, 7, 3], b) == (0, 7, 3)
+    assert check_seen([1, 3], [10, 12], b, 12) == ((1, 10), (3, 12))
+    for bad in ([8], [1, 1], list(range(9)), [-1], [1.5]):
+        with pytest.raises(OutOfBounds):
+            check_claims(bad, b)
+    for uavs, steps in (([1], [13]), ([4], [1]), ([1, 1], [1, 2]), ([1, 2], [1]), ([0, 1, 2, 3, 0], [0] * 5)):
+        with pytest.raises(OutOfBounds):
+            check_seen(uavs, steps, b, 12)

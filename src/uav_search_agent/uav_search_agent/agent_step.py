@@ -22,8 +22,9 @@ most 0.6 T) or the caller ``expire``s the wait.
 
 Outputs go to the caller's callbacks: ``share(step, delta)`` the EstimateDelta
 to broadcast, ``planned(step, state, inputs)`` the plan, whose first input is the
-control. ``clock()`` (seconds) times the deadline and the step phases; without
-one there is no deadline, and the caller ends each wait with ``expire``.
+control (the claims sent with it: ``agent.claims()``). ``clock()`` (seconds)
+times the deadline and the step phases; without one there is no deadline, and
+the caller ends each wait with ``expire``.
 """
 import json
 import os

@@ -6,7 +6,8 @@ uint32 uav_id
 uint64 step
 UavState start_state
 float64[] inputs
-uint32[] claims       # task ids (lanes) the sender holds (planning/tasks.py); receivers reject more than bounds.max_tasks
+uint32[] claims       # task ids (lanes) the sender holds (planning/tasks.py), at most bounds.max_tasks
 uint32[] seen_uavs    # news: UAVs of which the sender knows a plan (heard or relayed), at most bounds.max_uavs
-uint64[] seen_steps   # the latest step of such a plan, per seen_uavs entry (none after this plan's step)
+uint32[] seen_steps   # the latest step of such a plan, per seen_uavs entry (none after this plan's step; uint32: an
+                      # 8-byte type here would pad the end and move the signature off the last bytes)
 uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

@@ -84,7 +84,8 @@ def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET
     shutil.rmtree(tmp, ignore_errors=True)
     preset = load_preset(preset_name)
     params = replace(mission_params(planner, duration, seed, preset), **options)
-    _, summary, _ = run(preset_scenario(preset, seed, uavs), params, tmp, record_sets=bool(sets_steps), sets_steps=sets_steps)
+    _, summary, _ = run(preset_scenario(preset, seed, uavs), params, tmp, record_sets=bool(sets_steps),
+                        sets_steps=sets_steps)
     os.replace(tmp, final)
     return planner, seed, summary["compute_time"]
 

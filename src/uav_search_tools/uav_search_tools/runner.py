@@ -208,4 +208,5 @@ def preset_scenario(preset, seed, uavs=None):
     return generate(seed, params.validate(), preset.agent.seeker)
 
 
-__all__ = ["Mission", "MissionParams", "run", "uav_at", "add_fault_arguments", "paper_scenario", "preset_mission", "preset_scenario", "Scenario"]
+__all__ = ["Mission", "MissionParams", "run", "uav_at", "add_fault_arguments", "paper_scenario", "preset_mission",
+           "preset_scenario", "Scenario"]

@@ -134,7 +134,10 @@ def strip_extent(area, lane, half):
     """(low, high) along ``lane``'s axis of ``area`` within its strip (offset +- half), or None."""
     d, c = lane
     x0, y0, x1, y1 = area.bounds
-    strip = box(x0 - 1.0, c - half, x1 + 1.0, c + half) if d in ("E", "W") else box(c - half, y0 - 1.0, c + half, y1 + 1.0)
+    if d in ("E", "W"):
+        strip = box(x0 - 1.0, c - half, x1 + 1.0, c + half)
+    else:
+        strip = box(c - half, y0 - 1.0, c + half, y1 + 1.0)
     cut = area.intersection(strip)
     if cut.is_empty or cut.area <= 0.0:
         return None
