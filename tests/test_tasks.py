@@ -10,7 +10,7 @@ from uav_search_agent.model.dynamics import DynamicsParams, UavState
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
 from uav_search_agent.planning import lanes
 from uav_search_agent.planning.lanes import HEADINGS, NAMES
-from uav_search_agent.planning.tasks import Claims, TaskBook
+from uav_search_agent.planning.tasks import Claims, TaskBook  # Claims: protocol/claims.py
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 
 TASKS = 20

@@ -8,7 +8,7 @@ plan and names its own, which travel with its plan (PlannedInputs.claims).
 """
 from abc import ABC, abstractmethod
 
-from uav_search_agent.planning.tasks import Claims
+from uav_search_agent.protocol.claims import Claims
 
 
 class Planner(ABC):

@@ -31,18 +31,14 @@ Claims only route the fleet; the guarantee never depends on them.
 import math
 from typing import NamedTuple
 
+from uav_search_agent.protocol.claims import Claims
+
 
 class Allocation(NamedTuple):
     """What ``allocate`` decided: the tasks held after it, and the changes."""
     mine: tuple             # task ids held, in the order acquired
     taken: tuple            # free tasks acquired now
     dropped: tuple          # lost to a lower id, or released
-
-
-class Claims(NamedTuple):
-    """What travels with a plan (PlannedInputs.claims, seen_uavs, seen_steps)."""
-    tasks: tuple = ()       # the task ids the sender holds
-    seen: tuple = ()        # ((uav, step), ...): the latest plan step of each other UAV the sender knows of
 
 
 class TaskBook:

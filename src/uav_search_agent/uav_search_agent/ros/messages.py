@@ -9,7 +9,7 @@ import math
 from uav_search_msgs.msg import ControlCommand, PlannedInputs, UavState as UavStateMsg
 
 from uav_search_agent.model.dynamics import UavState
-from uav_search_agent.planning.tasks import Claims
+from uav_search_agent.protocol.claims import Claims
 from uav_search_agent.protocol.message_bounds import (STATE_FIELDS, check_claims, check_input, check_inputs,
                                                       check_seen, check_state, check_step, check_target_ids)
 from uav_search_agent.model.polygons import plain
