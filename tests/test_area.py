@@ -141,13 +141,14 @@ def test_the_invariant_holds_on_polygon_worlds(seed, wkt):
             assert area.buffer(1.5).covers(shapely.union_all(a.estimator.unexplored.pieces.ravel()))
 
 
-def test_a_small_l_shaped_region_is_searched_to_its_certificate(tmp_path):
-    """Lawnmower lanes over the bounding box (the lanes do not follow X_T here):
-    slower, but every point of the L is still flown over."""
+@pytest.mark.parametrize("planner", ["lawnmower", "cover"])
+def test_a_small_l_shaped_region_is_searched_to_its_certificate(tmp_path, planner):
+    """The lawnmower flies its lanes over the bounding box (slower, but every point of the
+    L is flown over); the cover planner's lanes follow X_T (lanes.strip_extent)."""
     from uav_search_tools.runner import run
     region = (0.0, 0.0, 150.0, 150.0)
     scen = _polygon_scenario(4, SMALL_L, region, uav_count=2, obstacle_count=1, target_count=2)
-    params = MissionParams(duration=240.0, planner="lawnmower", stop_when_certified=True)
+    params = MissionParams(duration=240.0, planner=planner, stop_when_certified=True)
     records, summary, _ = run(scen, params, str(tmp_path), False)
     assert summary["invariant_violations"] == 0
     assert summary["time_to_certify"] is not None, summary["unexplored_area_end"]
