@@ -143,6 +143,22 @@ def test_without_restart_a_killed_agent_is_a_uav_lost_and_the_mission_flies_to_i
     assert list(s["lost_uavs"]) == ["uav3"] and s["agents"]["uav1"]["last_step"] == 39
 
 
+def test_a_killed_world_leaves_a_summary_rebuilt_from_its_metrics_marked_aborted(tmp_path):
+    """kill -9 of the world under the launcher: the agents leave (world_silence_timeout), and
+    the launcher writes summary.json from every whole line of metrics.jsonl: aborted, not complete."""
+    out = tmp_path / "world-killed"
+    p = _start(out, "--no-figures", duration=600, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids = _children_once_up(out, p, steps=6)
+    world = next(k for k in kids if "uav_id:=" not in open(f"/proc/{k}/cmdline").read())
+    os.kill(world, signal.SIGKILL)
+    stdout, err = p.communicate(timeout=120)
+    s = json.loads((out / "summary.json").read_text())
+    lines = (out / "metrics.jsonl").read_text().splitlines()
+    assert p.returncode == 1 and s["status"] == "aborted" and s["failed"] and s["complete"] is False, err
+    assert s["rebuilt_from"] == "metrics.jsonl" and s["steps"] == len(lines) >= 6 and "SIGKILL" in err, err
+    assert "without writing its summary" in s["reason"] and "FAILED" in stdout
+
+
 def test_an_agent_refusing_its_parameters_is_not_restarted_and_all_lost_is_aborted(tmp_path):
     out = tmp_path / "bad"
     r = subprocess.run([resolve("uav_search_tools", "start"), "--uavs", "2", "--wait-timeout", "1e9", "--duration",

@@ -76,7 +76,10 @@ def human_summary(summary, out_dir=None):
              f"{summary.get('simulated_time', 0):g} s simulated"]
     if summary.get("reason"):
         lines.append(f"  ended: {summary['reason']}")
-    if summary.get("complete") is False:
+    if summary.get("rebuilt_from"):
+        lines.append(f"  incomplete: the world died; this summary was rebuilt from the {summary['steps']} steps "
+                     f"in {summary['rebuilt_from']} (what was flown after them is unknown)")
+    elif summary.get("complete") is False:
         lines.append(f"  incomplete: {summary['unmeasured_steps']} of {summary.get('steps_flown', '?')} steps flown "
                      f"never measured (the first: step {summary['first_unmeasured_step']}); the invariant was not "
                      "checked on them")

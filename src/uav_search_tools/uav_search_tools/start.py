@@ -36,6 +36,7 @@ from uav_search_agent.params_io import build, flatten, read_params_file, write_p
 from uav_search_agent.protocol.signing import create_keystore
 from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.parameters import DOCS as WORLD_DOCS, WorldNodeParams
+from uav_search_world.results import rebuilt_summary
 from uav_search_world.scenario import Scenario
 
 from .presets import add_preset_argument, load_preset, mission_file
@@ -272,15 +273,21 @@ class Fleet:
         return len(self.lost) == len(self.names)
 
 
-def _report(out, code, t0, figures, fleet):
+def _report(out, code, t0, figures, fleet, period):
     """Finish summary.json (the restarts, the UAVs lost: every one lost is an
-    aborted mission), write the figures, print the human summary; the final exit code."""
+    aborted mission; rebuilt from metrics.jsonl if the world died without it),
+    write the figures, print the human summary; the final exit code."""
     path = os.path.join(out, "summary.json")
-    if not os.path.exists(path):
-        print("start: the world ended without a summary", file=sys.stderr)
-        return code or 1
-    with open(path) as f:
-        summary = json.load(f)
+    if os.path.exists(path):
+        with open(path) as f:
+            summary = json.load(f)
+    else:
+        summary = rebuilt_summary(out, period, "the world ended without writing its summary: "
+                                               + _last_line(os.path.join(out, "world.log")))
+        if summary is None:
+            print("start: the world ended without a summary, and without a scenario.yaml", file=sys.stderr)
+            return code if code > 0 else 1
+        code = 130 if code == 130 else 1
     summary["launcher_wall_time"] = time.monotonic() - t0
     summary["restarts"], summary["lost_uavs"] = fleet.restarts, fleet.lost
     if fleet.all_lost():
@@ -394,7 +401,7 @@ def run_mission(args, placement_for=None):
         lock.release()
         _show_new_records(follower, progress)
         progress.close()
-    return _report(out, code, t0, not args.no_figures, agents)
+    return _report(out, code, t0, not args.no_figures, agents, preset.agent.dynamics.period)
 
 
 def _show_new_records(follower, progress):
