@@ -258,10 +258,10 @@ def _has_stop_when_certified():
 
 
 @pytest.mark.skipif(not _has_stop_when_certified(), reason="needs start --stop-when-certified (issue 16 item 4)")
-def test_NEEDS_ALLOCATION_the_fleet_certifies_after_one_uav_is_killed_and_another_stopped_for_good(tmp_path):
+def test_the_fleet_certifies_after_one_uav_is_killed_and_another_stopped_for_good(tmp_path):
     """Issue 16: kill -9 of UAV 3 (restart off) and SIGSTOP of UAV 2 for good, on the
     paper's region (the preset sets it) with the cover planner: the two left take over their lanes and the
-    mission certifies. Passes only once the task allocation is merged: do not tune it."""
+    mission certifies (the task allocation, planning/tasks.py)."""
     out = tmp_path / "certify"
     p = _start(out, "--planner", "cover", "--no-restart",
                "--stop-when-certified", "--no-figures", "--control-timeout", "1.0", "--wait-timeout", "0.5",

@@ -210,12 +210,14 @@ def test_bad_input_is_rejected_for_its_reason_and_a_good_message_is_then_accepte
         obs.step = k + 1
         obs.detections = [Detection(target_id=3, measurement=[100.0, 100.0], box=[94.0, 94.0, 106.0, 106.0])]  # [w] = 6 m
         agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
+        agent.check_deadline()                           # takes the held observation (what its timer does)
         assert last()[0] == "observation" and "noise bound" in last()[1]
         obs.step, obs.detections = 10**7 + 1, []          # beyond bounds.max_step
         agent.on_observation(signed(keystore, 0, obs, "observation", obs.step))
         assert last()[0] == "observation" and "step 10000001, outside 0..10000000" in last()[1], last()   # on the head
         obs = copy.deepcopy(g.agents[1].last_observation)
         obs.step = k + 1                                 # a next step's, signed by UAV 2's key
+        agent.inbound.admission.seen.clear()            # the world's step k+1 one above was taken
         agent.on_observation(signed(keystore, 2, obs, "observation", k + 1))
         assert last()[0] == "observation" and "bad signature from sender 0" in last()[1]
         after = agent.agent.estimator

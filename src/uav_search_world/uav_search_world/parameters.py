@@ -56,7 +56,7 @@ DOCS = {
     "keystore": Doc("the mission's keystore folder (`./uavs keys create`): the world's private key (id 0), the "
                     "fleet's public keys and the mission id; the node refuses to start without it", ""),
     "stop_when_certified": Doc("end the mission (completed) at its first certified step: every UAV measured and "
-                               "every UAV's phi(Xbar_i) <= 0.1% of the region (truth.py); each step is then measured "
+                               "every UAV's phi(Xbar_i) <= 0.1% of X_T (truth.py); each step is then measured "
                                "before the next begins", ""),
     "metrics_wait": Doc("longest wait at the end for the metrics of the steps flown (on a signal: at most 2 s); a "
                         "step still unmeasured then makes the mission incomplete and failed", "s", 0.0, 3600.0),
