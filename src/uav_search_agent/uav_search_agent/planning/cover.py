@@ -176,14 +176,14 @@ class CoverPlanner(Planner):
 
     def lane_tasks(self, altitude):
         """(tasks, LaneGeometry): per task (lanes.py's lanes, in their order) its
-        LaneTask; the book's prior claims are the racetrack shares (lanes.share)."""
+        LaneTask; the book's prior claims are the racetrack shares (lanes.balanced_share)."""
         key = round(float(altitude), 6)
         if key not in self._lanes:
             found, geom = lanes.lanes(self.region, self.geometry, self.seeker, self.dynamics, altitude,
                                       self.tracking.margin, self.area)
             tasks = [self._task(lane, geom) for lane in found]
             self._lanes[key] = (tasks, geom)
-            self.book.prior({u: [found.index(lane) for lane in lanes.share(found, n, len(self.fleet))]
+            self.book.prior({u: [found.index(lane) for lane in lanes.balanced_share(found, n, len(self.fleet))]
                              for n, u in enumerate(self.fleet)})
         return self._lanes[key]
 

@@ -21,7 +21,8 @@ concave, with holes): a lane's borders are the extent of X_T within its strip
 (offset +- s/2), and a lane whose strip misses X_T is dropped; the argument
 above holds with those borders, so X_T is covered exactly (a lane flies on
 over a hole). The lanes (4 headings x lanes) are split into
-contiguous blocks, one per UAV (``share``), each flown in the order of the
+contiguous blocks, one per UAV (``share``; the cover planner's ``balanced_share``
+gives every UAV a fair fraction for any fleet size), each flown in the order of the
 shortest total Dubins length (``best_order``).
 """
 from dataclasses import dataclass
@@ -184,6 +185,38 @@ def share(lanes, index, count):
         b = (g + shift) % size
         out.extend(Lane(h, c) for c in mine[round(b * len(mine) / size):round((b + 1) * len(mine) / size)])
     return out
+
+
+def balanced_share(lanes, index, count):
+    """The lanes UAV ``index`` of ``count`` flies first (the cover planner's split):
+    every UAV gets a 1 / count fraction of the lanes, whatever ``count``. The lanes
+    are laid end to end, the east-west group (W, E) then the north-south one (S, N),
+    each group as long as its lane count; UAV g takes the fraction [g, g + 1) / count.
+    Within a group, a fraction [p, q) of it is the lanes of its first heading at
+    [p, q) of their sorted offsets and those of the other at [p, q) + 1/2 (mod 1),
+    so that its lanes of opposite headings are half the region apart (racetrack).
+    For an even fleet over as many east-west as north-south lanes, this is ``share``;
+    for an odd one (e.g. 3 UAVs) ``share`` gives one UAV a whole group."""
+    groups = [[sorted(c for name, c in lanes if name == h) for h in pair] for pair in (("W", "E"), ("S", "N"))]
+    sizes = [len(a) + len(b) for a, b in groups]
+    lo, hi, start, out = index / count, (index + 1) / count, 0.0, []
+    for pair, (first, other), size in zip((("W", "E"), ("S", "N")), groups, sizes):
+        width = size / max(1, sum(sizes))
+        p, q = max(0.0, (lo - start) / width if width else 1.0), min(1.0, (hi - start) / width if width else 0.0)
+        start += width
+        if p >= q:
+            continue
+        out.extend(Lane(pair[0], c) for c in _cut(first, p, q))
+        p, q = p + 0.5, q + 0.5
+        pieces = [(p, q)] if q <= 1.0 else ([(p, 1.0), (0.0, q - 1.0)] if p < 1.0 else [(p - 1.0, q - 1.0)])
+        out.extend(Lane(pair[1], c) for a, b in pieces for c in _cut(other, a, b))
+    return out
+
+
+def _cut(offsets, p, q):
+    """The sorted ``offsets`` at the fraction [p, q) of their list (the same rounding on every boundary)."""
+    n = len(offsets)
+    return offsets[round(p * n):round(q * n)]
 
 
 def best_order(pose, jobs, radius):

@@ -21,9 +21,13 @@ agent coordination" (AAAI 2006), with the conflict rule of the consensus-based
 bundle algorithm (Choi, Brunet, How 2009): a task claimed by two live UAVs is
 the lower id's. UAV i, knowing the live claims of the others:
   1. drops the tasks a live lower id also claims;
-  2. takes its fair share ceil(F / live UAVs) of the F free tasks (valued, held
-     by no live claim), cheapest Dubins cost from where it is first, unless it
-     has more tasks pending than some live UAV holds (valued, as it sees them);
+  2. takes its block of the F free tasks (valued, held by no live claim): they
+     are dealt one at a time to the live UAV holding the fewest valued tasks
+     (ties: the lowest id), and each takes, in id order, a contiguous block of
+     as many as it was dealt (``free_block``). Every UAV that sees the same
+     claims deals the same, so all take their blocks at once without conflict
+     (the first round's cheapest-first grab by every UAV at once made the lower
+     ids win each conflict: one UAV got 9 lanes, another 5, after a loss);
   3. releases its costliest pending task (not the one it flies) when some live
      UAV holds at least 2 fewer (a UAV that joins): then it does not take it back.
 Claims only route the fleet; the guarantee never depends on them.
@@ -97,6 +101,20 @@ class TaskBook:
         return out
 
 
+def free_block(free, loads, uav_id):
+    """The free tasks UAV ``uav_id`` takes: ``free`` (sorted) is dealt one by one to
+    the least loaded of the live UAVs (``loads``: {uav: valued tasks held}; ties:
+    the lowest id), and UAV j takes the j-th contiguous block of the deal (UAVs in
+    id order). Every UAV with the same view deals the same: they take disjoint
+    blocks at once, and neighbouring lanes (one block) lie together."""
+    counts = dict.fromkeys(loads, 0)
+    for _ in free:
+        j = min(loads, key=lambda u: (loads[u] + counts[u], u))
+        counts[j] += 1
+    start = sum(counts[j] for j in counts if j < uav_id)
+    return free[start:start + counts[uav_id]]
+
+
 def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
     """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
     ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
@@ -107,13 +125,11 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
     mine = [t for t in mine if t not in lower]
     claimed = set(mine).union(*held.values())
     free = sorted(t for t in valued if t not in claimed)
-    least = min((len(c & valued) for c in held.values()), default=math.inf)
+    loads = {j: len(c & valued) for j, c in held.items()}
+    least = min(loads.values(), default=math.inf)
+    loads[uav_id] = len(valued.intersection(mine))
     todo = [t for t in mine if pending(t)]
-    taken = []
-    if len(todo) <= least:
-        for _ in range(math.ceil(len(free) / (1 + len(held)))):
-            taken.append(min(free, key=lambda t: (cost(t), t)))
-            free.remove(taken[-1])
+    taken = free_block(free, loads, uav_id)
     mine += taken
     todo += taken
     spare = [t for t in todo if t != keep]
