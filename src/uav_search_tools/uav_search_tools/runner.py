@@ -20,11 +20,13 @@ Deterministic for a seed.
 
 UAV faults (``lose``, ``join``: (uav id, time s) pairs): a UAV lost at t has
 an agent that stops at t for good, one that joins at t an agent that starts
-then (a fresh agent, as a restart). While its agent is silent the world flies
-the UAV on its last input (lost-link, world.World.advance; one that joins
-flies straight on from its start until then), its neighbours in range still
-list it, nothing reaches its agent, and the metrics and the certificate are
-of the UAVs whose agents run ("certify with whoever is left").
+then (a fresh agent, as a restart): a UAV that joins at t takes off at t, it
+waits at its start until then (world.World.advance, ``grounded``). While a
+lost UAV's agent is silent the world flies it on its last input (lost-link);
+the neighbours in range of a silent or grounded UAV still list it (its radio
+is on, so the others' claim lease runs out, tasks.py), nothing reaches its
+agent, and the metrics and the certificate are of the UAVs whose agents run
+("certify with whoever is left").
 """
 from dataclasses import dataclass, field, replace
 from functools import partial
@@ -110,7 +112,7 @@ class Mission:
             self.agent_steps[i].expire()
         for kind, name in (("estimator", "estimator"), ("mpc", "planner")):
             self.timing[kind].extend(self.agent_steps[i].busy[name] for i in running)
-        w.advance(self.inputs)
+        w.advance(self.inputs, grounded={i for i, t in self.joins.items() if k * self.period < t})
         return record
 
     def _share(self, i, step, delta):
@@ -189,8 +191,8 @@ def add_fault_arguments(ap):
                     help="UAV ID's agent stops at S seconds for good (lost-link: the world flies it on its last "
                     "input); repeatable")
     ap.add_argument("--join", type=uav_at, action="append", default=[], metavar="ID@S",
-                    help="UAV ID's agent starts only at S seconds (until then the world flies it straight on "
-                    "from its start); repeatable")
+                    help="UAV ID takes off at S seconds (until then it waits at its start, its agent not yet "
+                    "running); repeatable")
 
 
 def paper_scenario(seed, **overrides):

@@ -93,9 +93,12 @@ class World:
             nb[b].add(a)
         return nb
 
-    def advance(self, inputs):
-        """Apply u_{i,k} to every UAV (missing ones keep their previous input)."""
+    def advance(self, inputs, grounded=()):
+        """Apply u_{i,k} to every UAV (missing ones keep their previous input) but
+        those ``grounded`` (not yet taken off: they stay at their start)."""
         for i, s in self.states.items():
+            if i in grounded:
+                continue
             u = inputs.get(i, s.yaw_rate_derivative)
             self.states[i] = dynamics_step(s, u, self.dynamics)
         self.step_index += 1
