@@ -111,6 +111,37 @@ def test_the_lanes_are_split_among_the_uavs(count):
                        for order in itertools.permutations(s))
 
 
+@pytest.mark.parametrize("count", [1, 2, 3, 4, 5, 6, 7, 8, 16])
+def test_the_cover_split_is_balanced_for_any_fleet_size(count):
+    """lanes.balanced_share: every lane once, shares within one lane of 20 / count
+    (the racetrack split gives one UAV of 3 all 10 east-west lanes), and for 4 UAVs
+    exactly the racetrack split."""
+    found, _ = lanes.lanes(REGION, ConeGeometry(), SeekerParams(), DynamicsParams(), 100.0, 2.0)
+    shares = [lanes.balanced_share(found, i, count) for i in range(count)]
+    flat = [lane for s in shares for lane in s]
+    assert sorted(flat) == sorted(found) and len(flat) == len(set(flat))
+    assert all(abs(len(s) - len(found) / count) < 1.0 + 1e-9 for s in shares)
+    if count == 4:
+        assert shares == [lanes.share(found, i, 4) for i in range(4)]
+
+
+def test_a_uav_that_joins_waits_at_its_start_until_it_takes_off():
+    """--join 4@5: UAV 4 stays at its start for the first 5 s (not flying off on
+    lost-link), then its agent runs and it moves."""
+    from uav_search_tools.runner import Mission, MissionParams
+    from uav_search_world.scenario import ScenarioParams, generate
+    sc = generate(5, ScenarioParams(region=(0.0, 0.0, 150.0, 150.0), uav_start_region=(0.0, 0.0, 150.0, 150.0),
+                                    obstacle_count=2, target_count=3, uav_count=4))
+    mission = Mission(sc, MissionParams(duration=20.0, planner="cover", join=((4, 5.0),)))
+    start = mission.world.states[4]
+    for _ in range(10):
+        mission.step()
+        assert mission.world.states[4] == start and 4 not in mission.running(mission.world.step_index - 1)
+    for _ in range(4):
+        mission.step()
+    assert mission.running(10) == [1, 2, 3, 4] and mission.world.states[4].position != start.position
+
+
 def test_lawnmower_lanes_see_every_point_of_a_small_region_from_every_cone():
     """One UAV flies its lanes over an obstacle-free 120 m x 120 m region; the exact
     per-cone footprints F_{i,l} of every step (seeker/cones code) are removed from
