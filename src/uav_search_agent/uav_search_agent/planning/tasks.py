@@ -11,7 +11,7 @@ when it is out of range). A claim lapses when its claimer goes silent
 without a plan from it, or ``timeout`` steps without news of a plan of it (the
 relay only carries plans within range, and the fleet may split for a while: 36 s
 at most in the paper's scenario). At the start every UAV is taken to hold its
-racetrack share (lanes.share) until it is heard or lapses.
+racetrack share (lanes.balanced_share) until it is heard or lapses.
 
 Allocation (``allocate``): a sequential auction in id order (the paper's
 id-ordered plan chain, Sec. V: lower ids plan first and their plans reach the
@@ -27,7 +27,8 @@ the lower id's. UAV i, knowing the live claims of the others:
      as many as it was dealt (``free_block``). Every UAV that sees the same
      claims deals the same, so all take their blocks at once without conflict
      (the first round's cheapest-first grab by every UAV at once made the lower
-     ids win each conflict: one UAV got 9 lanes, another 5, after a loss);
+     ids win each conflict: one UAV got 9 lanes, another 5, after a loss): implicit
+     coordination, every UAV running the same deterministic deal on what it knows;
   3. releases its costliest pending task (not the one it flies) when some live
      UAV holds at least 2 fewer (a UAV that joins): then it does not take it back.
 Claims only route the fleet; the guarantee never depends on them.
@@ -119,7 +120,9 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
     """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
     ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
     left in its sets; ``pending(t)``: its own task t is still to fly; ``cost(t)``:
-    Dubins cost of task t from where it is; ``keep``: the task it flies (never released)."""
+    Dubins cost of task t from where it is (the costliest is released, rule 3; the
+    tasks taken are flown in the shortest Dubins tour, cover.py); ``keep``: the task
+    it flies (never released)."""
     lower = set().union(*(c for j, c in held.items() if j < uav_id))
     dropped = [t for t in mine if t in lower]
     mine = [t for t in mine if t not in lower]
