@@ -155,3 +155,20 @@ def test_claims_and_news_in_a_plan_are_bounded():
     for uavs, steps in (([1], [13]), ([4], [1]), ([1, 1], [1, 2]), ([1, 2], [1]), ([0, 1, 2, 3, 0], [0] * 5)):
         with pytest.raises(OutOfBounds):
             check_seen(uavs, steps, b, 12)
+
+
+def test_stale_claims_are_taken_only_by_an_idle_uav():
+    """A claimer without news for the timeout may be lost or busy out of range: a UAV
+    with lanes of its own left does not race it; one with nothing left takes a fair
+    share of them, cheapest first."""
+    from uav_search_agent.planning.tasks import allocate
+    args = dict(held={2: frozenset({1})}, valued={0, 1, 2, 3}, cost=lambda t: -t, stale={3: frozenset({2, 3})})
+    busy = allocate(1, (0,), pending=lambda t: True, **args)
+    assert busy.mine == (0,) and busy.taken == ()
+    idle = allocate(1, (0,), pending=lambda t: False, **args)
+    assert idle.taken == (3,) and idle.mine == (0, 3)              # ceil(2 / 2) = 1, the cheapest
+    b = TaskBook(1, 10, 20)
+    b.prior({1: (0,), 2: (1,), 3: (2, 3)})
+    b.hear(2, 25, Claims((1,), ()))
+    b.tick(25, in_range=())
+    assert set(b.live()) == {2} and set(b.stale()) == {3}           # 3: no news for 25 > 20 steps

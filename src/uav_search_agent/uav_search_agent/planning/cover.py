@@ -51,7 +51,7 @@ class CoverParams:
     plan_steps: int = 64              # inputs in the shared plan (<= bounds.max_inputs, 64)
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
     claim_lease: float = 5.0          # s in range without a plan from a UAV: its claims lapse (tasks.py)
-    claim_timeout: float = 45.0       # s without news of a plan of a UAV: its claims lapse
+    claim_timeout: float = 45.0       # s without news of a plan of a UAV: its claims are stale
 
     def validate(self):
         return in_range(self, "cover.")

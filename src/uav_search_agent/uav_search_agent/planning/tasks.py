@@ -8,9 +8,10 @@ plan step it knows of each other UAV (heard, or relayed: the time stamps of the
 consensus-based bundle algorithm, which carry news of a UAV across the fleet
 when it is out of range). A claim lapses when its claimer goes silent
 (lost-link): ``lease`` steps in range (the observation lists it as a neighbour)
-without a plan from it, or ``timeout`` steps without news of a plan of it (the
-relay only carries plans within range, and the fleet may split for a while: 36 s
-at most in the paper's scenario). At the start every UAV is taken to hold its
+without a plan from it. A claim without news of a plan of it for ``timeout``
+steps is *stale*: its claimer may be lost, or busy out of range (the relay only
+carries plans within range; a big fleet is out of range most of the time), so
+only an idle UAV (nothing of its own left to fly) takes stale tasks. At the start every UAV is taken to hold its
 racetrack share (lanes.balanced_share) until it is heard or lapses.
 
 Allocation (``allocate``): a sequential auction in id order (the paper's
@@ -30,7 +31,11 @@ the lower id's. UAV i, knowing the live claims of the others:
      ids win each conflict: one UAV got 9 lanes, another 5, after a loss): implicit
      coordination, every UAV running the same deterministic deal on what it knows;
   3. releases its costliest pending task (not the one it flies) when some live
-     UAV holds at least 2 fewer (a UAV that joins): then it does not take it back.
+     UAV holds at least 2 fewer (a UAV that joins): then it does not take it back;
+  4. with nothing of its own left to fly and no free task, takes a fair share
+     ceil(S / live UAVs) of the S stale tasks (valued), cheapest first: a lost
+     UAV out of everyone's range is taken over once the others are done, and a
+     busy one out of range is not raced for its lanes while they are busy.
 Claims only route the fleet; the guarantee never depends on them.
 """
 import math
@@ -87,9 +92,15 @@ class TaskBook:
                 self.quiet[j] += 1
 
     def live(self):
-        """{uav: claims} of the others not silent (module docstring)."""
-        return {j: c for j, c in self.claims.items()
-                if self.quiet[j] <= self.lease and self.now - self.fresh.get(j, self.now) <= self.timeout}
+        """{uav: claims} of the others neither silent in range nor stale (module docstring)."""
+        return {j: c for j, c in self.claims.items() if self.quiet[j] <= self.lease and not self._stale(j)}
+
+    def stale(self):
+        """{uav: claims} of the others not silent in range but without news for ``timeout`` steps."""
+        return {j: c for j, c in self.claims.items() if self.quiet[j] <= self.lease and self._stale(j)}
+
+    def _stale(self, j):
+        return self.now - self.fresh.get(j, self.now) > self.timeout
 
     def news(self):
         """The Claims this UAV sends: its tasks, and what it knows of the others' latest plans."""
@@ -97,7 +108,7 @@ class TaskBook:
 
     def allocate(self, valued, pending, cost, keep=None):
         """Run ``allocate`` on this book and hold its result."""
-        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep)
+        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep, self.stale())
         self.mine = out.mine
         return out
 
@@ -116,23 +127,31 @@ def free_block(free, loads, uav_id):
     return free[start:start + counts[uav_id]]
 
 
-def allocate(uav_id, mine, held, valued, pending, cost, keep=None):
+def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None):
     """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
     ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
     left in its sets; ``pending(t)``: its own task t is still to fly; ``cost(t)``:
     Dubins cost of task t from where it is (the costliest is released, rule 3; the
     tasks taken are flown in the shortest Dubins tour, cover.py); ``keep``: the task
-    it flies (never released)."""
+    it flies (never released); ``stale``: {uav: task ids} of the others without news
+    for the timeout, taken (cheapest first, a fair share) only when it has nothing
+    else to fly."""
     lower = set().union(*(c for j, c in held.items() if j < uav_id))
     dropped = [t for t in mine if t in lower]
     mine = [t for t in mine if t not in lower]
     claimed = set(mine).union(*held.values())
-    free = sorted(t for t in valued if t not in claimed)
+    stale_tasks = set().union(*(stale or {}).values()) - claimed
+    free = sorted(t for t in valued if t not in claimed and t not in stale_tasks)
     loads = {j: len(c & valued) for j, c in held.items()}
     least = min(loads.values(), default=math.inf)
     loads[uav_id] = len(valued.intersection(mine))
     todo = [t for t in mine if pending(t)]
     taken = free_block(free, loads, uav_id)
+    if not todo and not taken and stale_tasks:
+        left = sorted(valued & stale_tasks)
+        for _ in range(math.ceil(len(left) / (1 + len(held)))):
+            taken.append(min(left, key=lambda t: (cost(t), t)))
+            left.remove(taken[-1])
     mine += taken
     todo += taken
     spare = [t for t in todo if t != keep]
