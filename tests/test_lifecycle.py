@@ -265,7 +265,7 @@ def test_the_fleet_certifies_after_one_uav_is_killed_and_another_stopped_for_goo
     out = tmp_path / "certify"
     p = _start(out, "--planner", "cover", "--no-restart",
                "--stop-when-certified", "--no-figures", "--control-timeout", "1.0", "--wait-timeout", "0.5",
-               duration=900, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               duration=1200, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     kids = _children_once_up(out, p, steps=10)
     uav = {int(open(f"/proc/{k}/cmdline").read().split("uav_id:=")[1].split("\0")[0]): k
            for k in kids if "uav_id:=" in open(f"/proc/{k}/cmdline").read()}
@@ -278,7 +278,7 @@ def test_the_fleet_certifies_after_one_uav_is_killed_and_another_stopped_for_goo
             os.kill(uav[2], signal.SIGCONT)
     s = json.loads((out / "summary.json").read_text())
     assert s.get("time_to_certify") is not None and s["invariant_violations"] == 0, (s.get("status"), err[-2000:])
-    assert "uav3" in s["lost_uavs"]
+    assert "uav3" in s["lost_uavs"] and "certified at" in s["reason"]     # stopped there: the lost are not waited for
 
 
 def _alive_pid(pid):

@@ -116,7 +116,8 @@ class WorldMission:
         """Advance and begin the next step, then measure the step just ended:
         the metrics are off the critical path, computed while the agents work.
         With ``stop_when_certified`` each step is measured before the next begins,
-        so the mission ends at its first certified step, as the in-process runner's."""
+        so the mission ends at its first certified step, as the in-process runner's:
+        the first step at which every UAV not lost-link was measured and certified."""
         if end.timed_out and end.late:
             self.log.warning(f"step {end.step}: UAV(s) {end.late} late (control, plan or estimate) after "
                               f"{self.p.control_timeout} s; a missing control keeps the previous input")
@@ -124,6 +125,7 @@ class WorldMission:
             self.log.warning(f"UAV(s) {end.newly_lost} lost-link: flown on their last input and no longer "
                               "waited for until they send again")
         self.stats.mark("all_in")
+        self.metrics.fleet = set(self.loop.ids) - self.loop.lost      # the certificate is the flying fleet's
         self.metrics.hold(end.step, self.inputs.estimates, self.world.states)   # measured once k + 1's are in
         if self.p.stop_when_certified:
             self.metrics.settle(self.p.metrics_wait)
