@@ -282,8 +282,9 @@ def _report(out, code, t0, figures, fleet, period):
         with open(path) as f:
             summary = json.load(f)
     else:
-        summary = rebuilt_summary(out, period, "the world ended without writing its summary: "
-                                               + _last_line(os.path.join(out, "world.log")))
+        records = JsonlFollower(os.path.join(out, "metrics.jsonl")).new_records()     # whole lines only
+        summary = rebuilt_summary(out, records, period, "the world ended without writing its summary: "
+                                                        + _last_line(os.path.join(out, "world.log")))
         if summary is None:
             print("start: the world ended without a summary, and without a scenario.yaml", file=sys.stderr)
             return code if code > 0 else 1

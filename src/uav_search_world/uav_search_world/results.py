@@ -12,7 +12,6 @@ result file that cannot be written (a full disk, a read-only or failing one)
 ends the mission: ``failure`` is the one-line reason with the path, the files
 keep their whole lines, and the summary says ``aborted`` with that reason.
 """
-import json
 import os
 
 import yaml
@@ -68,24 +67,15 @@ def mission_summary(status, records, scenario, period, wall, loop, metrics_error
     return outcome(dict(summary, reason=reason), status)
 
 
-def rebuilt_summary(out_dir, period, reason):
+def rebuilt_summary(out_dir, records, period, reason):
     """summary.json of a mission whose world died before writing it (kill -9): the
-    Fig. 5 summary of every whole line of its metrics.jsonl and its scenario.yaml,
-    ``aborted`` and not ``complete`` (what was flown after the last record is
-    unknown), with ``reason``; None when not even the scenario was written."""
+    Fig. 5 summary of ``records`` (the whole lines of its metrics.jsonl) and its
+    scenario.yaml, ``aborted`` and not ``complete`` (what was flown after the last
+    record is unknown), with ``reason``; None when not even the scenario was written."""
     try:
         scenario = Scenario.load(os.path.join(out_dir, "scenario.yaml"))
     except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError):
         return None
-    records = []
-    try:
-        with open(os.path.join(out_dir, "metrics.jsonl")) as f:
-            for line in f:
-                if not line.endswith("\n"):
-                    break                           # a line cut short by the kill
-                records.append(json.loads(line))
-    except (OSError, ValueError):
-        pass
     summary = summarize(records, scenario, 0.0, period)
     summary.update(complete=False, rebuilt_from="metrics.jsonl", reason=reason)
     return outcome(summary, "aborted")
