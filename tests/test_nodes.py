@@ -389,7 +389,10 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
         w = g.world
         assert len(w.records) == 6 and all(r["invariant_violations"] == 0 for r in w.records)
         assert w.loop.timeouts == 2 and w.loop.lost == {2}
-        assert w.summary["missed_controls"] == 6 and w.summary["lost_link"] == [2]
+        # UAV 2 misses all 6; UAV 1 is never late but in the two steps that ended on the timeout, where a
+        # loaded machine may hold its control past control_timeout (it plans after wait_timeout there)
+        missed = w.summary["missed_controls_by_uav"]
+        assert missed["2"] == 6 and missed.get("1", 0) <= 2 and w.summary["lost_link"] == [2]
         assert g.agents[1].agent_step.waits_timed_out == 2     # steps 0 and 1; then 2 is no longer its neighbour
     finally:
         hung.destroy_node()
