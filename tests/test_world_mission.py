@@ -60,6 +60,7 @@ class Port:
 
     def __init__(self):
         self.ready, self.began, self.copies, self.ended, self.log = False, [], [], None, Logger()
+        self.notices = []
 
     def agents_ready(self):
         return self.ready
@@ -69,6 +70,9 @@ class Port:
 
     def relay(self, copies):
         self.copies += copies
+
+    def notify(self, notices):
+        self.notices += notices
 
     def publish_metrics(self, rec):
         pass

@@ -22,6 +22,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MissionMetrics.msg"
   "msg/MissionState.msg"
   "msg/EstimateSummary.msg"
+  "msg/RelayNotice.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -48,6 +48,7 @@ class AgentStep:
         self.estimates, self.plans = {}, {}    # (step, sender) -> (estimate, ...) / the sender's plan
         self.deadline = self.t_observed = None
         self.late_fused = 0
+        self.absent, self.not_coming_told = set(), 0    # (kind, step, sender) the relay said will not come
         self.waits_timed_out = 0          # steps planned after the wait without every neighbour's input
         self.phases = {name: [] for name in PHASES}
         self.busy = {"estimator": 0.0, "planner": 0.0}   # seconds of work in the current step (perf_counter)
@@ -79,6 +80,7 @@ class AgentStep:
         self.estimates = {key: e for key, e in self.estimates.items() if key[0] == step}
         self.plans = {key: p for key, p in self.plans.items() if key[0] == step and key[1] in neighbours}
         self.step, self.neighbours = step, tuple(neighbours)
+        self.absent = {a for a in self.absent if a[1] == step}
         self.fused = self.planned = False
         self.busy = dict.fromkeys(self.busy, 0.0)
         self.t_observed = self.clock() if self.clock else None
@@ -107,6 +109,13 @@ class AgentStep:
         if sender > self.uav_id or (self.step is not None and step < self.step):
             return          # a broadcast this UAV never uses (Sec. V: only lower ids plan first), or too late
         self.plans[(step, sender)] = (start, inputs)
+
+    def not_coming(self, kind, sender, step):
+        """The relay's word (lockstep, RelayNotice): ``sender``'s ``kind`` of ``step`` will not
+        come this step, so it is not waited for (a missing estimate is only less information)."""
+        if (self.step is None or self.step <= step <= self.step + 1) and (kind, step, sender) not in self.absent:
+            self.absent.add((kind, step, sender))
+            self.not_coming_told += 1
 
     # --- progress ----------------------------------------------------------------------
     def timeout(self):
@@ -152,7 +161,7 @@ class AgentStep:
 
     def _missing(self, kind, held, senders, timed_out):
         """The senders whose ``kind`` for this step is not held; warned of once the wait is over."""
-        missing = [n for n in senders if (self.step, n) not in held]
+        missing = [n for n in senders if (self.step, n) not in held and (kind, self.step, n) not in self.absent]
         if missing and timed_out:
             self.warn(f"step {self.step}: no {kind} from UAV(s) {missing} within {self.timeout():g} s")
         return missing
@@ -171,7 +180,8 @@ class AgentStep:
     def stats(self, rejections):
         """What the agent records at exit; ``rejections``: RejectionLog.summary()."""
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
-                "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.stream.gaps,
+                "waits_timed_out": self.waits_timed_out, "not_coming": self.not_coming_told,
+                "estimate_gaps": self.agent.stream.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
                 "rejections": rejections, "usage": process_usage()}
 

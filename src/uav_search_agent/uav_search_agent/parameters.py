@@ -106,9 +106,9 @@ AGENT_DOCS = {
     "wait_timeout": Doc("longest wait in a step for the neighbours' estimates and plans; keep it below the "
                         "world's control_timeout, so that a silent neighbour does not cost this UAV its control",
                         "s", 0.01, 3600.0),
-    "world_silence_timeout": Doc("the agent leaves (exit 1, one line) after this long without a new observation, "
-                                 "or before its first one without a world on the graph; keep it above the world's "
-                                 "control_timeout (a step may wait that long for a stalled UAV)", "s", 1.0, 3600.0),
+    "world_silence_timeout": Doc("the agent leaves (exit 1, one line) after this long without a new observation "
+                                 "or a newer heartbeat (the world's MissionState, every second), or before its first "
+                                 "observation without a world on the graph; keep it above 1 s", "s", 1.0, 3600.0),
     "extra_subscribers": Doc("subscribers besides the world each output waits for before the first step "
                              "(1 with a recorder)", "", 0, 100),
     "keystore": Doc("the mission's keystore folder (`./uavs keys create`): this UAV's private key, the fleet's "

@@ -2,10 +2,14 @@
 
 The world begins a step every period (realtime) or once the UAVs' inputs are in
 (lockstep; at most its control_timeout per step), and each step's observation
-reaches every UAV. An agent therefore leaves, with a one-line reason, when
+reaches every UAV; while it runs it also republishes its MissionState every
+second with a newer ``beat`` (the heartbeat), so a long lockstep step (a stalled
+UAV) is not silence. An agent therefore leaves, with a one-line reason, when
 
-- it has taken no new observation for ``world_silence_timeout`` s during the
-  mission (the world was killed or hangs);
+- it has taken no new observation and no newer heartbeat for
+  ``world_silence_timeout`` s during the mission (the world was killed or hangs);
+  a heartbeat counts only if its beat is newer than every one taken before, so
+  a replayed one (genuine, signed) never prolongs the world's life;
 - before its first observation, no world has been on the graph for that long
   (started after the mission ended, or without a world); a world on the graph
   that waits for the fleet to come up keeps it;
@@ -33,12 +37,18 @@ class WorldWatch:
         self.timeout, self.mission_id = timeout, mission_id
         self.t_heard = self.t_checked = now
         self.step = None
+        self.beat = -1                 # the newest heartbeat taken
         self.foreign = None            # (mission id, time first heard) of another mission's MissionState
 
     def foreign_mission(self, mission_id, now):
         """A MissionState naming another mission (unverifiable with this keystore) arrived."""
         if mission_id != self.mission_id and self.foreign is None:
             self.foreign = (mission_id, now)
+
+    def heartbeat(self, beat, now):
+        """A verified MissionState of this mission with heartbeat count ``beat`` arrived."""
+        if beat > self.beat:
+            self.beat, self.t_heard = beat, now
 
     def check(self, now, step, world_waiting, mission_checked):
         """None while the world is there, else a Leave. ``step``: the last step
@@ -58,4 +68,4 @@ class WorldWatch:
             return Leave(1, f"no world on the graph for {self.timeout:g} s (world_silence_timeout): the mission "
                             "is over or was never started; exiting")
         return Leave(1, f"no observation from the world for {self.timeout:g} s (world_silence_timeout) since "
-                        f"step {step}: the world is gone; exiting")
+                        f"step {step}, nor a heartbeat: the world is gone; exiting")

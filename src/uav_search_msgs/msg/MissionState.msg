@@ -1,6 +1,7 @@
 # The world's mission, latched (transient local, depth 1) on /world/mission:
 # late subscribers get the latest. Agents check the UAV model against their own
-# at start-up, and exit once the state is FINISHED.
+# at start-up, and exit once the state is FINISHED. Republished every second while
+# RUNNING (a newer ``beat``): the world's heartbeat, which an agent's world_silence_timeout measures.
 uint8 RUNNING = 1
 uint8 FINISHED = 2
 std_msgs/Header header
@@ -14,4 +15,5 @@ uint64 steps                  # the mission's length in steps
 uint32[] uav_ids
 float64[4] region             # X_T: [min_x, min_y, max_x, max_y], metres
 string uav_model              # JSON {dotted name: value} of the seeker, dynamics and estimator parameters
+uint64 beat                   # the world's heartbeat: +1 each time it republishes this (every second while RUNNING)
 uint8[] signature     # Ed25519, by the sender, over this message serialized with signature empty (docs/security.md); LAST field

@@ -5,9 +5,11 @@ What a mission publishes, topic by topic, and how many messages a complete
 recording holds: every per-step topic one message per step; each UAV's inbox
 one message per neighbour per step (the communication graph says who); the
 world's latched mission state (MISSION_TOPIC: its UAV model gives the
-estimator parameters the estimates are decoded with) once or twice. Each UAV's
-readable summary (UAV_READABLE_TOPICS) is recorded too but not counted: a UAV
-publishes it only once someone subscribes.
+estimator parameters the estimates are decoded with) at the start, each second
+of a long step (the heartbeat) and at the end. Each UAV's readable summary
+(UAV_READABLE_TOPICS) is recorded too but not counted: a UAV publishes it only
+once someone subscribes; so are the relay's notices (UAV_NOTICE_TOPICS,
+lockstep: one per receiver whenever the links lose or delay a copy).
 
 LATCHED: the topics the world publishes transient local, with their history
 depth; a recording offers them so (offered_qos_profiles in metadata.yaml), so
@@ -31,6 +33,7 @@ UAV_TOPICS = (("observation", "uav_search_msgs/msg/Observation"),
               ("inbox/estimate", "uav_search_msgs/msg/SharedEstimate"),
               ("inbox/plan", "uav_search_msgs/msg/PlannedInputs"))
 UAV_READABLE_TOPICS = (("estimate_summary", "uav_search_msgs/msg/EstimateSummary"),)
+UAV_NOTICE_TOPICS = (("relay_notice", "uav_search_msgs/msg/RelayNotice"),)
 MISSION_TOPIC = ("/world/mission", "uav_search_msgs/msg/MissionState")     # latched: subscribe with ros.qos.latched
 LATCHED = {MISSION_TOPIC[0]: 1, "/world/metrics": None}   # topic -> history depth; None: the mission's steps
 STEP_DEPTH = 1000                                          # the history depth of every other topic
@@ -40,7 +43,7 @@ MARKER_TYPE = "visualization_msgs/msg/MarkerArray"
 def mission_topics(fleet, markers=True):
     """[(topic, type)] of a mission with UAVs ``fleet``."""
     out = list(WORLD_TOPICS) + [MISSION_TOPIC] + [(f"/uav{i}/{name}", t) for i in fleet
-                                                  for name, t in UAV_TOPICS + UAV_READABLE_TOPICS]
+                                                  for name, t in UAV_TOPICS + UAV_READABLE_TOPICS + UAV_NOTICE_TOPICS]
     if markers:
         out += [("/world/markers", MARKER_TYPE)] + [(f"/uav{i}/markers", MARKER_TYPE) for i in fleet]
     return out

@@ -70,35 +70,39 @@ class FaultyLinks:
         return rng
 
     def submit(self, step, sender, receivers, item, kind=""):
-        """Queue ``item`` from ``sender`` to each of ``receivers`` (ints >= 0), sent at ``step``."""
+        """Queue ``item`` from ``sender`` to each of ``receivers`` (ints >= 0), sent at ``step``;
+        returns the receivers no copy reaches at ``step`` (lost, or every copy delayed)."""
         receivers = list(receivers)
         for name, v in [("step", step), ("sender", sender)] + [("receiver", r) for r in receivers]:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise ValueError(f"link_faults: {name} must be an integer >= 0, got {v!r}")
-        for receiver in receivers:
-            self._submit_one(int(step), int(sender), int(receiver), item, kind)
+        return [int(r) for r in receivers if not self._submit_one(int(step), int(sender), int(r), item, kind)]
 
     def _submit_one(self, step, sender, receiver, item, kind):
+        """Queue one copy; True if one reaches the receiver at ``step``."""
         p = self.params
         self.counts["submitted"] += 1
         link = (kind, sender, receiver)
         if p.faultless:
             self._push(step, receiver, sender, item)
-            return
+            return True
         u_loss, u_delay, u_dup, u_dup_delay = self._rng(link).random(4)   # 4 draws per copy, always
         if u_loss < p.loss:
             self.counts["lost"] += 1
-            return
+            return False
         delays = [self._delay(u_delay)]
         if u_dup < p.duplication:
             self.counts["duplicated"] += 1
             delays.append(self._delay(u_dup_delay))
+        on_time = False
         for d in delays:
             when = step + d
             if not p.reorder:
                 when = max(when, self._fifo.get(link, when))
                 self._fifo[link] = when
             self._push(when, receiver, sender, item)
+            on_time |= when == step
+        return on_time
 
     def _delay(self, u):
         return min(self.params.max_delay, math.floor(u * (self.params.max_delay + 1)))

@@ -10,6 +10,7 @@ its ``port`` into messages:
   port.agents_ready() -> bool            every agent on the graph
   port.step_began(StepStart)             /clock, the graph, the truth, the observations
   port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes
+  port.notify([relay.Notice])            lockstep: what will not reach a UAV this step (the relay knows)
   port.publish_metrics(record)           a step's metrics (from the metrics thread)
   port.mission_ended(summary)            the last MissionState
   port.get_logger()                      .warning(line), .error(line)
@@ -47,7 +48,8 @@ class WorldMission:
         """setup: a world_setup.WorldSetup; measurer: its call(job) is MetricsWorker's measure,
         closed at the end (in the node: the metrics child, child_process.Child)."""
         p, self.p, self.scenario, self.world = setup.p, setup.p, setup.scenario, setup.world
-        self.relay, self.writer = Relay(setup.link_faults), ResultsWriter(p.output_dir, setup.scenario)
+        self.relay = Relay(setup.link_faults, tells=p.mode == "lockstep")
+        self.writer = ResultsWriter(p.output_dir, setup.scenario)
         self.port, self.mission_id, self.clock = port, mission_id, clock
         self.ids, self.period = self.world.uav_ids, self.world.dynamics.period
         self.steps = int(round(p.duration / self.period))
@@ -155,7 +157,7 @@ class WorldMission:
         """Relay UAV ``uav``'s signed estimate to its neighbours, late ones too; the
         receivers check its content, the metrics decode it off the critical path."""
         self.stats.estimate_bytes.append(len(raw))          # what the relay carried, not what it refused
-        self._forward("estimate", uav, raw, t_received)
+        self._forward("estimate", uav, raw, t_received, step)
         if self.inputs.is_late(step):
             return
         self.stats.mark(f"estimate_{uav}")
@@ -170,8 +172,11 @@ class WorldMission:
         self._forward("plan", uav, raw, t_received)
         self._arrived("plan", uav)
 
-    def _forward(self, kind, uav, raw, t_received):
-        self.port.relay(self.relay.send(self.world.step_index, kind, uav, raw, self.links))
+    def _forward(self, kind, uav, raw, t_received, step=None):
+        """``step``: the message's own (None: the current step's; a late one's copies are told of never)."""
+        self.port.relay(self.relay.send(self.world.step_index, kind, uav, raw, self.links, of_step=step))
+        if notices := self.relay.notices():
+            self.port.notify(notices)
         if receivers(self.links, uav):
             self.stats.relayed(kind, t_received)
 

@@ -1,9 +1,10 @@
 """ROS 2 node of the world, an adapter: parameters, signatures and messages in
 and out of the ROS-free WorldMission (mission.py). Topics: docs/messages.md.
   pub /uav<i>/observation, /uav<i>/inbox/{estimate,plan}   to UAV i only, in range
+  pub /uav<i>/relay_notice   to UAV i, lockstep only: what the relay lost or delayed this step
   sub /uav<i>/control, /uav<i>/outbox/{estimate,plan}
-  pub /world/mission (latched), /world/metrics (latched, whole mission), /world/communication_graph,
-      /world/ground_truth, /clock, /world/markers (RViz, while subscribed)
+  pub /world/mission (latched; again each HEARTBEAT s of a step), /world/metrics (latched, whole mission),
+      /world/communication_graph, /world/ground_truth, /clock, /world/markers (RViz, while subscribed)
 """
 import json
 import sys
@@ -25,7 +26,8 @@ from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.protocol.inbound import Inbound
 from uav_search_agent.ros.signing import deserialized, signed_bytes_of
 from uav_search_msgs.msg import (CommunicationGraph, ControlCommand, GroundTruth, MissionMetrics, MissionState,
-                                 Observation, PlannedInputs, SharedEstimate)
+                                 Observation, PlannedInputs, RelayNotice, SharedEstimate)
+from uav_search_agent.ros.relay_notice import notice_msg
 from visualization_msgs.msg import MarkerArray
 
 from .child_process import Child
@@ -37,6 +39,7 @@ from .ros.messages import graph_msg, metrics_msg, mission_state_msg, observation
 from .world_setup import load
 
 INTERRUPT_WAIT = 2.0        # s: the metrics' wait on a signal, within the launcher's grace
+HEARTBEAT = 1.0             # s: a step this long gets the MissionState again, a newer beat (world_silence_timeout)
 TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("outbox/plan", PlannedInputs))
 
 
@@ -52,9 +55,10 @@ class WorldNode(Node):
         metrics = Child("uav_search_world.ros.metrics_child", MetricsSetup(
             self.scenario, self.period, self.model.estimator, len(ConeGeometry().cones), self.bounds))
         self.core = WorldMission(s, metrics, self, read_mission_id(self.p.keystore))
-        self.done, self.exit_code = False, 0
+        self.done, self.exit_code, self.beat, self.t_told = False, 0, 0, None
         self.pub = {(i, t): self.create_publisher(c, f"/uav{i}/{t}", STEP) for i in self.ids for t, c in
-                    (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs))}
+                    (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs),
+                     ("relay_notice", RelayNotice))}
         for i in self.ids:                # raw: the relay forwards the serialized bytes, converted for no receiver
             for (t, c), call in zip(TOPICS, (self.on_control, self.on_estimate, self.on_plan)):
                 self.create_subscription(c, f"/uav{i}/{t}", lambda raw, i=i, call=call: call(i, raw), STEP, raw=True)
@@ -65,6 +69,7 @@ class WorldNode(Node):
             (MarkerArray, "/world/markers")))
         self.publish_mission(MissionState.RUNNING, "running")
         self.timer = self.create_timer(self.period if self.p.mode == "realtime" else 0.02, self.core.tick)
+        self.create_timer(HEARTBEAT / 4, self.heartbeat)
         self.get_logger().info(f"world: seed {self.scenario.seed}, UAVs {self.ids}, {len(self.scenario.targets)} "
                                f"targets, {self.core.steps} steps, {self.p.mode}")
 
@@ -77,8 +82,16 @@ class WorldNode(Node):
     def publish_mission(self, state, status):
         m = mission_state_msg(state, status, self.core.world.step_index, self.core.steps, self.ids,
                               self.scenario.params.region, uav_model(self.model), self.core.mission_id, self.p.mode,
-                              self.period)
+                              self.period, beat=self.beat)
+        self.beat += 1
         self.pub_mission.publish(signed_bytes_of(m, "mission", m.step, self.signer))
+
+    def heartbeat(self):
+        """Each HEARTBEAT s of a step: the MissionState again, a newer beat (the world is there, however long
+        the step takes)."""
+        if self.t_told is not None and not self.core.finished and time.monotonic() - self.t_told >= HEARTBEAT:
+            self.t_told = time.monotonic()
+            self.publish_mission(MissionState.RUNNING, "running")
 
     # --- the port of WorldMission -------------------------------------------------------
     def agents_ready(self):
@@ -92,7 +105,7 @@ class WorldNode(Node):
             self.count_publishers(f"/uav{i}/{t}") >= 1 for i in self.ids for t, _ in TOPICS)
 
     def step_began(self, s):
-        stamp = sim_time(s.step, self.period)
+        self.t_told, stamp = time.monotonic(), sim_time(s.step, self.period)
         self.pub_clock.publish(Clock(clock=stamp))
         self.pub_graph.publish(graph_msg(s.step, self.ids, s.links, stamp))
         if self.p.publish_truth:
@@ -108,6 +121,11 @@ class WorldNode(Node):
     def relay(self, copies):
         for r, (kind, raw) in copies:
             self.pub[(r, f"inbox/{kind}")].publish(raw)
+
+    def notify(self, notices):
+        for n in notices:
+            m = notice_msg(n, sim_time(n.step, self.period))
+            self.pub[(n.receiver, "relay_notice")].publish(signed_bytes_of(m, "notice", n.step, self.signer))
 
     def publish_metrics(self, rec):
         self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))

@@ -5,7 +5,7 @@ message can be dropped (protocol/admission.py) and verifies the signature over
 the raw bytes. Every signed type (docs/security.md) starts with a std_msgs/Header
 and ends with ``uint8[] signature``:
 
-  SharedEstimate, PlannedInputs, ControlCommand, Observation:
+  SharedEstimate, PlannedInputs, ControlCommand, Observation, RelayNotice:
       Header header; uint32 <UAV id>; uint64 step; ...; uint8[] signature
   MissionState (the world's, sender 0):
       Header header; uint8 state; string status; string mission_id; string mode;
@@ -90,7 +90,7 @@ def _mission(c):
 
 
 _LAYOUTS = {"estimate": _uav_and_step, "plan": _uav_and_step, "control": _uav_and_step,
-            "observation": _uav_and_step, "mission": _mission}
+            "observation": _uav_and_step, "mission": _mission, "notice": _uav_and_step}
 
 
 def _signature_tail(raw):

@@ -182,10 +182,17 @@ def check_seen(uavs, steps, bounds, step):
     _capped_len("seen uavs", uavs, bounds.max_uavs, "seen uavs")
     if _capped_len("seen steps", steps, bounds.max_uavs, "seen steps") != len(uavs):
         raise OutOfBounds(f"{len(uavs)} seen uavs but {len(steps)} seen steps")
-    ids = [_count("seen uav", u, bounds.max_uavs - 1) for u in uavs]
-    if len(set(ids)) != len(ids):
-        raise OutOfBounds(f"UAV {next(u for u in ids if ids.count(u) > 1)} seen twice")
+    ids = check_uav_ids(uavs, bounds, "seen uav", "seen twice")
     return tuple(zip(ids, (_count("seen step", s, step) for s in steps)))
+
+
+def check_uav_ids(ids, bounds, name="uav", twice="listed twice"):
+    """UAV ids as a tuple of ints: at most max_uavs, each in [0, max_uavs), no repeats."""
+    _capped_len(f"{name}s", ids, bounds.max_uavs, f"{name}s")
+    out = tuple(_count(name, u, bounds.max_uavs - 1) for u in ids)
+    if len(set(out)) != len(out):
+        raise OutOfBounds(f"UAV {next(u for u in out if out.count(u) > 1)} {twice}")
+    return out
 
 
 def check_target_ids(ids, bounds):

@@ -28,7 +28,7 @@ from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
 TAG = b"uav-search/v1"
-KINDS = ("estimate", "plan", "control", "observation", "mission")   # the kinds the fleet signs
+KINDS = ("estimate", "plan", "control", "observation", "mission", "notice")   # the kinds the fleet signs
 WORLD_ID = 0
 SIGNATURE_BYTES = 64
 MAX_ID = 2**32 - 1          # sender ids are encoded as 4-byte unsigned ints

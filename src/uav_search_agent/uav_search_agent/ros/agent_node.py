@@ -3,7 +3,9 @@
 
 Topics (relative to the node's namespace, /uav<id> by convention):
   sub observation, inbox/estimate, inbox/plan   from the world: this UAV's observation, neighbours' relayed
-  sub /world/mission    MissionState (latched): the UAV model to check (a mismatch exits with code 2), the end
+  sub relay_notice      from the world, lockstep: whose estimates and plans of the step will not come
+  sub /world/mission    MissionState (latched): the UAV model to check (a mismatch exits with code 2), the end,
+                        and every second the world's heartbeat
 The node leaves on the world's silence or another mission's keystore (world_watch.py).
 An observation is taken once every message that arrived before it was handled,
 and only the newest one waiting: an agent that is behind (restarted, or on a
@@ -21,7 +23,8 @@ import time
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from uav_search_msgs.msg import ControlCommand, EstimateSummary, MissionState, Observation, PlannedInputs, SharedEstimate
+from uav_search_msgs.msg import (ControlCommand, EstimateSummary, MissionState, Observation, PlannedInputs, RelayNotice,
+                                 SharedEstimate)
 from visualization_msgs.msg import MarkerArray
 
 from uav_search_agent.agent import Agent, AgentParams
@@ -43,6 +46,7 @@ from uav_search_agent.ros.estimate_messages import estimate_msg, estimate_summar
 from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_msg, plan_from_msg, plan_msg,
                                            state_from_msg, step_of)
 from uav_search_agent.ros.params import declare_all
+from uav_search_agent.ros.relay_notice import not_coming_of
 from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.protocol.inbound import Inbound
 from uav_search_agent.ros.signing import deserialized, signed_bytes_of
@@ -78,6 +82,7 @@ class AgentNode(Node):
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
                                     (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
                                     (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
+                                    (RelayNotice, prefix + "relay_notice", self.on_notice, STEP),
                                     (MissionState, "/world/mission", self.on_mission, latched())):
             self.create_subscription(cls, topic, cb, qos, raw=True)
         self.create_timer(0.05, self.check_deadline)
@@ -129,6 +134,7 @@ class AgentNode(Node):
             self.done, self.exit_code = True, 2
             return
         self.mission = msg
+        self.watch.heartbeat(msg.beat, time.monotonic())
         self.agent_step.period = msg.period if msg.mode == "realtime" else None
         if msg.state == MissionState.FINISHED:
             self.get_logger().info(f"mission {msg.status} at step {msg.step}: exiting")
@@ -168,6 +174,21 @@ class AgentNode(Node):
     def on_plan(self, raw):
         self._from_neighbour(raw, PlannedInputs, "plan", lambda m: m.uav_id, lambda m: plan_from_msg(m, self.limits),
                              self.agent_step.receive_plan)
+
+    def on_notice(self, raw):
+        """The relay's word (lockstep): these neighbours' estimates and plans of the step will not come."""
+        msg = self._verified(raw, RelayNotice, "notice", lambda h: h.uav != self.uav_id and
+                             f"notice for UAV {h.uav}, this is UAV {self.uav_id}",
+                             lo=max(0, self._current_step()), signer=WORLD_ID)
+        if msg is None:
+            return
+        try:
+            absent = not_coming_of(msg, self.bounds)
+        except MessageError as exc:
+            return self.reject("notice", str(exc))
+        for kind, sender in absent:
+            self.agent_step.not_coming(kind, sender, int(msg.step))
+        self.progress()
 
     def _from_neighbour(self, raw, cls, kind, sender_of, decode, deliver):
         """Check the sender and step on the head (AgentStep.sender_problem; at most bounds.late_steps

@@ -18,13 +18,12 @@
 # longer than the default 2 s wait (16uav-1km: 2.4 s median, measured), and an agent that stops
 # waiting fuses and plans with less than the in-process runner, which costs lockstep its determinism.
 # Realtime mode is unaffected (agents wait at most 0.6 T there); a crashed agent costs one control_timeout.
-# world_silence_timeout 60 s (default 10 s): above control_timeout, which one step may last.
+# world_silence_timeout stays 10 s: the world's heartbeat (every second) marks a long step as no silence.
 # start_timeout 120 s (default 60 s): 16 agent processes start on 2 cores.
 /**:
   ros__parameters:
     wait_timeout: 20.0
     control_timeout: 40.0
-    world_silence_timeout: 60.0
     start_timeout: 120.0
     fleet: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16]
     estimator:

@@ -16,11 +16,12 @@ def sim_time(k, period):
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
-def mission_state_msg(state, status, step, steps, ids, region, uav_model, mission_id, mode, period, stamp=None):
-    """MissionState: state is MissionState.RUNNING or FINISHED; uav_model a {name: value} dict."""
+def mission_state_msg(state, status, step, steps, ids, region, uav_model, mission_id, mode, period, stamp=None,
+                      beat=0):
+    """MissionState: state is MissionState.RUNNING or FINISHED; uav_model a {name: value} dict; beat: the heartbeat's count."""
     m = MissionState(state=state, status=status, step=int(step), steps=int(steps), uav_ids=[int(i) for i in ids],
                      region=[float(v) for v in region], uav_model=json.dumps(uav_model, sort_keys=True),
-                     mission_id=mission_id, mode=mode, period=float(period))
+                     mission_id=mission_id, mode=mode, period=float(period), beat=int(beat))
     return stamped(m, stamp)
 
 
