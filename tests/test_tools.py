@@ -143,7 +143,7 @@ def test_a_recording_holds_every_topic_and_offers_the_latched_ones_latched(tmp_p
     with Reader(out / "recording") as reader:
         conns = {c.topic: c for c in reader.connections}
     assert {"/world/mission", "/world/metrics", "/uav1/estimate_summary", "/uav2/estimate_summary"} <= set(conns)
-    assert conns["/world/mission"].msgcount == 1 and conns["/world/metrics"].msgcount == 4
+    assert conns["/world/mission"].msgcount >= 1 and conns["/world/metrics"].msgcount == 4   # + a beat per 1 s step
     for topic, c in conns.items():
         (qos,) = c.ext.offered_qos_profiles
         latched = topic in ("/world/mission", "/world/metrics")
