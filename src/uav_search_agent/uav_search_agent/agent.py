@@ -10,6 +10,7 @@ from uav_search_agent.model.cones import paper_cones
 from uav_search_agent.planning import PLANNERS, make_planner
 from uav_search_agent.planning.cover import CoverParams
 from uav_search_agent.model.dynamics import DynamicsParams
+from uav_search_agent.estimation.corroboration import CorroboratedEstimator
 from uav_search_agent.estimation.estimate_delta import DeltaSender, PieceDigests, SharingParams
 from uav_search_agent.estimation.estimator import EstimatorParams, SetMembershipEstimator
 from uav_search_agent.estimation.stream import EstimateStream
@@ -51,14 +52,30 @@ class Agent:
         self.uav_id = uav_id
         self.params = params.validate()
         self.geometry = ConeGeometry(cones if cones is not None else paper_cones())
-        self.estimator = SetMembershipEstimator(len(self.geometry.cones), params.estimator)
         ids = sorted(fleet) or [uav_id]
-        self.planner = make_planner(params.planner, params, self.geometry, self.estimator.unexplored,
+        self.fleet = frozenset(ids)
+        self.byzantine_tolerance = params.estimator.byzantine_tolerance
+        if self.byzantine_tolerance:
+            self.estimator = CorroboratedEstimator(self.cone_count, params.estimator, uav_id, ids)
+        else:
+            self.estimator = SetMembershipEstimator(self.cone_count, params.estimator)
+        self.planner = make_planner(params.planner, params, self.geometry, self.planning_sets(),
                                     ids.index(uav_id), len(ids), library, ids)
         self.state = None
+        self.sender, self.stream = self._estimate_channel(params, bounds)
+        self.record_sender, self.record_stream = (self._estimate_channel(params, bounds) if self.byzantine_tolerance
+                                                  else (None, None))
+
+    def _estimate_channel(self, params, bounds):
+        """(DeltaSender, EstimateStream) sharing one PieceDigests: estimates, or records."""
         digests = PieceDigests()
-        self.sender = DeltaSender(params.sharing, digests)
-        self.stream = EstimateStream(params.estimator, self.cone_count, bounds, self.estimator.tiling, digests)
+        return (DeltaSender(params.sharing, digests),
+                EstimateStream(params.estimator, self.cone_count, bounds, self.estimator.tiling, digests))
+
+    def planning_sets(self):
+        """The planners' unexplored sets: Xbar_i, or with f >= 1 what this UAV's own
+        flying would still clear (corroboration.py: Xbar_{i,l} cap Ybar_{i,l})."""
+        return self.estimator.planning_sets if self.byzantine_tolerance else self.estimator.unexplored
 
     @property
     def cone_count(self):
@@ -76,6 +93,20 @@ class Agent:
     def share(self, step, neighbours):
         """The EstimateDelta to broadcast at ``step`` to the UAVs in range (estimate_delta)."""
         return self.sender.share(step, self.estimator.snapshot(), neighbours)
+
+    def share_record(self, step, receivers):
+        """The EstimateDelta of this UAV's own-only record for ``receivers`` (f >= 1), or None (f = 0)."""
+        if not self.byzantine_tolerance:
+            return None
+        return self.record_sender.share(step, self.estimator.record(), receivers)
+
+    def receive_record(self, author, delta):
+        """Author ``author``'s record delta: applied to its mirror in ``record_stream`` and
+        fused into that author's sets; ignored for this UAV's own id, an author not in
+        the fleet, or f = 0."""
+        if not self.byzantine_tolerance or author == self.uav_id or author not in self.fleet:
+            return
+        self.estimator.fuse_record(author, self.record_stream.apply(author, delta)[0])
 
     def receive(self, sender, delta):
         """The estimate to fuse of a neighbour's EstimateDelta (its whole state, or over a gap the pieces sent)."""
@@ -103,4 +134,4 @@ class Agent:
 
     def plan(self, neighbour_plans=()):
         """u_{i,k:k+h-1} given the plans [(start_state, inputs)] of lower-id neighbours."""
-        return self.planner.plan(self.state, self.estimator.unexplored, neighbour_plans)
+        return self.planner.plan(self.state, self.planning_sets(), neighbour_plans)

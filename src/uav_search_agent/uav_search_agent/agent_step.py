@@ -20,6 +20,12 @@ most 0.6 T) or the caller ``expire``s the wait.
   every copy that came, each sender's in the order they came; an early one is
   fused then (it is valid) and again at its own step.
 
+With f = estimator.byzantine_tolerance >= 1 the UAV also shares its own-only
+record right after its estimate (``share_record(step, delta)``), and the records
+of other authors (``receive_record``, relayed to the whole connected component)
+are fused when the step fuses, in (step, author) order, late ones when they
+arrive. The step never waits for a record, so the timing is the same.
+
 Outputs go to the caller's callbacks: ``share(step, delta)`` the EstimateDelta
 to broadcast, ``planned(step, state, inputs)`` the plan, whose first input is the
 control (the claims sent with it: ``agent.claims()``). ``clock()`` (seconds)
@@ -35,17 +41,19 @@ PHASES = ("estimate_out", "fused", "planned")     # ms after the observation arr
 
 
 class AgentStep:
-    def __init__(self, agent, fleet, share, planned, wait_timeout=1.0, clock=None, warn=None):
-        """``agent``: the Agent it drives; ``fleet``: every UAV id; ``share``, ``planned``:
-        the output callbacks; ``warn(line)``: where a wait that timed out is told."""
+    def __init__(self, agent, fleet, share, planned, wait_timeout=1.0, clock=None, warn=None, share_record=None):
+        """``agent``: the Agent it drives; ``fleet``: every UAV id; ``share``, ``planned``,
+        ``share_record``: the output callbacks; ``warn(line)``: where a wait that timed out is told."""
         self.agent, self.uav_id, self.fleet = agent, agent.uav_id, frozenset(fleet)
-        self.share, self.planned_out = share, planned
+        self.share, self.planned_out, self.share_record = share, planned, share_record
         self.wait_timeout, self.clock = wait_timeout, clock
         self.warn = warn or (lambda line: None)
         self.period = None                # realtime mode: the period T, which bounds the wait
         self.step, self.neighbours = None, ()
         self.fused = self.planned = False
         self.estimates, self.plans = {}, {}    # (step, sender) -> (estimate, ...) / the sender's plan
+        self.records = {}                 # (step, author) -> (record delta, ...) held until the step fuses
+        self.records_fused = 0
         self.deadline = self.t_observed = None
         self.late_fused = 0
         self.waits_timed_out = 0          # steps planned after the wait without every neighbour's input
@@ -86,6 +94,10 @@ class AgentStep:
         self.agent.in_range(step, self.neighbours)
         self.share(step, self._work("estimator", self.agent.share, step, self.neighbours))
         self._mark("estimate_out")
+        if self.share_record is not None:
+            record = self._work("estimator", self.agent.share_record, step, self.neighbours)
+            if record is not None:
+                self.share_record(step, record)
         self._work("planner", self.agent.prepare)       # what waits for no neighbour
         self.deadline = None if self.clock is None else self.clock() + self.timeout()
 
@@ -97,6 +109,17 @@ class AgentStep:
             self.late_fused += 1
         else:
             self.estimates[(step, sender)] = self.estimates.get((step, sender), ()) + (estimate,)
+
+    def receive_record(self, author, step, delta):
+        """Author ``author``'s record delta for ``step``: fused now if late, else held."""
+        if self.step is not None and (step < self.step or (step == self.step and self.fused)):
+            self._fuse_record(author, delta)
+        else:
+            self.records[(step, author)] = self.records.get((step, author), ()) + (delta,)
+
+    def _fuse_record(self, author, delta):
+        self._work("estimator", self.agent.receive_record, author, delta)
+        self.records_fused += 1
 
     def receive_plan(self, sender, step, plan):
         """A neighbour's plan (start_state, inputs, claims) for ``step``: its claims
@@ -134,6 +157,7 @@ class AgentStep:
             for _, copies in sorted(self.estimates.items()):
                 for estimate in copies:
                     self._work("estimator", self.agent.fuse, estimate)
+            self._fuse_records(k)
             self.fused, gave_up = True, bool(missing)
             self._mark("fused")
         lower = [n for n in self.neighbours if n < self.uav_id]
@@ -149,6 +173,12 @@ class AgentStep:
         self.estimates = {key: v for key, v in self.estimates.items() if key[0] > k}
         self.plans = {key: v for key, v in self.plans.items() if key[0] > k}
         return True
+
+    def _fuse_records(self, k):
+        """The records held of steps up to k, in (step, author) order; later ones stay held."""
+        for key in sorted(key for key in self.records if key[0] <= k):
+            for delta in self.records.pop(key):
+                self._fuse_record(key[1], delta)
 
     def _missing(self, kind, held, senders, timed_out):
         """The senders whose ``kind`` for this step is not held; warned of once the wait is over."""
@@ -171,6 +201,7 @@ class AgentStep:
     def stats(self, rejections):
         """What the agent records at exit; ``rejections``: RejectionLog.summary()."""
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
+                "records_fused": self.records_fused,
                 "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.stream.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
                 "rejections": rejections, "usage": process_usage()}

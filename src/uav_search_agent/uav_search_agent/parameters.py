@@ -74,6 +74,10 @@ MODEL_DOCS = {
     "estimator.max_vertices": Doc("vertices per piece before the outer simplification", "", 16, 100000),
     "estimator.simplify_tolerance": Doc("outer simplification tolerance (a piece grows by at most 5x this: the 2x buffer's mitre corners reach 4x)", "m",
                                         1e-6, 10.0),
+    "estimator.byzantine_tolerance": Doc("f, the UAVs that may lie with their own keys: ground counts as explored "
+                                         "for cone l only where f + 1 UAVs' own clears cover it, a target set is the "
+                                         "union of its leave-f-out intersections (docs/model.md, Byzantine "
+                                         "tolerance); 0: every estimate is fused as the paper does", "UAVs", 0, 3),
 }
 
 # Bounds on every field of an inbound message (message_bounds.MessageBounds), world and agents.

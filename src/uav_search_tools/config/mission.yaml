@@ -21,6 +21,7 @@
       tile_size: 50.0
       max_vertices: 250
       simplify_tolerance: 0.25
+      byzantine_tolerance: 0
     # Both: the mission's keystore (`./uavs keys create --out keys --uavs 4`; the launcher makes one per mission)
     # and the bounds on every field of an inbound message (docs/messages.md).
     keystore: ''

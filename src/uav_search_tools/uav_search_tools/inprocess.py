@@ -14,7 +14,8 @@ from uav_search_world.scenario import Scenario
 
 from .presets import add_preset_argument, load_preset
 from .progress import MissionProgress, human_summary
-from .runner import add_fault_arguments, preset_mission, preset_scenario, run
+from .runner import (add_byzantine_argument, add_fault_arguments, preset_mission, preset_scenario, run,
+                     with_byzantine_tolerance)
 
 
 def main(argv=None):
@@ -27,6 +28,7 @@ def main(argv=None):
     ap.add_argument("--stop-when-certified", action="store_true",
                     help="end the mission once every UAV's phi(Xbar_i) <= 0.1%% of the region")
     add_fault_arguments(ap)
+    add_byzantine_argument(ap)
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
@@ -41,6 +43,11 @@ def main(argv=None):
     params = preset_mission(preset, duration=args.duration, planner=args.planner,
                             stop_when_certified=args.stop_when_certified, lose=tuple(args.lose),
                             join=tuple(args.join))
+    try:
+        params = with_byzantine_tolerance(params, args.byzantine_tolerance)
+        params.agent.validate()
+    except ValueError as e:
+        ap.error(str(e))
     ids = [i for i, _ in scenario.uavs]
     unknown = sorted({i for i, _ in args.lose + args.join} - set(ids))
     if unknown:

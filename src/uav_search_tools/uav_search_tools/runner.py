@@ -18,6 +18,12 @@ UAV gets before it plans. Plans go to every neighbour in range: the higher
 ids use them (eq. 24), every UAV hears the task claims in them (tasks.py).
 Deterministic for a seed.
 
+With f = estimator.byzantine_tolerance >= 1 each UAV also shares its own-only
+record (estimation/corroboration.py) right after its estimate; the UAVs' radios
+forward records unchanged, so a record reaches every UAV in its author's
+connected component of the communication graph at that step, each copy through
+its own faulty link (the same fault model), delivered before fusion.
+
 UAV faults (``lose``, ``join``: (uav id, time s) pairs): a UAV lost at t has
 an agent that stops at t for good, one that joins at t an agent that starts
 then (a fresh agent, as a restart): a UAV that joins at t takes off at t, it
@@ -70,14 +76,18 @@ class Mission:
         ids = self.world.uav_ids
         library = TemplateLibrary()                # one set of footprint templates for the fleet
         self.agents = {i: Agent(i, ap, fleet=ids, library=library) for i in ids}
-        self.agent_steps = {i: AgentStep(a, ids, partial(self._share, i), partial(self._planned, i))
+        corroborate = ap.estimator.byzantine_tolerance > 0
+        self.agent_steps = {i: AgentStep(a, ids, partial(self._share, i), partial(self._planned, i),
+                                         share_record=partial(self._share_record, i) if corroborate else None)
                             for i, a in self.agents.items()}
         self.steps = int(round(params.duration / ap.dynamics.period))
         self.period = ap.dynamics.period
         self.timing = {"estimator": [], "mpc": []}
         self.estimate_bytes = []                  # per UAV and step: WKB bytes of the sets of its delta estimate
+        self.record_bytes = []                    # per UAV and step: the same of its record (f >= 1)
         self.union_caches = {}
         self.estimate_links, self.plan_links = FaultyLinks(params.link), FaultyLinks(params.link)
+        self.record_links = FaultyLinks(params.link)
         self.lost, self.joins = dict(params.lose), dict(params.join)
         unknown = sorted((set(self.lost) | set(self.joins)) - set(ids))
         if unknown:
@@ -94,6 +104,7 @@ class Mission:
         each once what the links delivered to it is in (AgentStep.expire)."""
         w, k = self.world, self.world.step_index
         self.last_neighbours = neighbours = w.neighbours()     # in range at step k (tests)
+        self.last_components = components(neighbours)
         self.inputs = {}
         running = self.running(k)
         for i in running:
@@ -105,6 +116,9 @@ class Mission:
         for r, s, delta in self.estimate_links.due(k):
             if r in shared:
                 self.agent_steps[r].receive_estimate(s, delta.step, delta)
+        for r, s, delta in self.record_links.due(k):
+            if r in shared:
+                self.agent_steps[r].receive_record(s, delta.step, delta)
         for i in running:
             for r, s, (step, plan) in self.plan_links.due(k):
                 if r in shared:
@@ -119,6 +133,11 @@ class Mission:
         """UAV i's estimate delta, to its neighbours in range through the links."""
         self.estimate_bytes.append(self.agents[i].sender.last_bytes)
         self.estimate_links.submit(step, i, sorted(self.last_neighbours[i]), delta, "estimate")
+
+    def _share_record(self, i, step, delta):
+        """UAV i's record delta, to every other UAV of its connected component (forwarded unchanged)."""
+        self.record_bytes.append(self.agents[i].record_sender.last_bytes)
+        self.record_links.submit(step, i, sorted(self.last_components[i] - {i}), delta, "record")
 
     def _planned(self, i, step, state, inputs):
         """UAV i's plan and claims, to its neighbours in range (eq. 24; tasks.py); its first input, to the world."""
@@ -138,6 +157,22 @@ class Mission:
     def sets_record(self, k):
         """Every UAV's sets after step k (after fusion), for figures and the independent checker."""
         return sets_row(k, {i: a.estimator for i, a in self.agents.items()})
+
+
+def components(neighbours):
+    """{uav: the set of UAVs of its connected component} of the graph {uav: neighbours}."""
+    out = {}
+    for start in sorted(neighbours):
+        if start in out:
+            continue
+        seen, todo = {start}, [start]
+        while todo:
+            for n in neighbours[todo.pop()]:
+                if n not in seen:
+                    seen.add(n)
+                    todo.append(n)
+        out.update(dict.fromkeys(seen, seen))
+    return out
 
 
 def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None):
@@ -204,6 +239,21 @@ def preset_mission(preset, **kwargs):
     return MissionParams(agent=preset.agent, world=preset.world, **kwargs)
 
 
+def with_byzantine_tolerance(params, f):
+    """``params`` (MissionParams) with estimator.byzantine_tolerance = f, or unchanged if f is None."""
+    if f is None:
+        return params
+    a = params.agent
+    return replace(params, agent=replace(a, estimator=replace(a.estimator, byzantine_tolerance=f)))
+
+
+def add_byzantine_argument(ap):
+    """--byzantine-tolerance (estimator.byzantine_tolerance) on an ArgumentParser."""
+    ap.add_argument("--byzantine-tolerance", type=int, default=None, metavar="F",
+                    help="UAVs that may lie with their own keys: exploration counts where F + 1 UAVs' own clears "
+                    "cover it (default: the parameter file's, 0)")
+
+
 def preset_scenario(preset, seed, uavs=None):
     """The scenario a world node loading ``preset`` (presets.Preset) draws for ``seed``,
     with ``uavs`` UAVs instead of the preset's if given."""
@@ -211,5 +261,6 @@ def preset_scenario(preset, seed, uavs=None):
     return generate(seed, params.validate(), preset.agent.seeker)
 
 
-__all__ = ["Mission", "MissionParams", "run", "uav_at", "add_fault_arguments", "paper_scenario", "preset_mission",
+__all__ = ["Mission", "MissionParams", "run", "uav_at", "add_fault_arguments", "add_byzantine_argument",
+           "with_byzantine_tolerance", "paper_scenario", "preset_mission",
            "preset_scenario", "Scenario"]

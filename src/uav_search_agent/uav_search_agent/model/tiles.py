@@ -105,7 +105,7 @@ class TiledSets:
         touched = shapely.intersects(old, np.array(cutters, dtype=object))
         rows, cols = rows[touched], cols[touched]
         cut = np.array(cutters, dtype=object)[touched]
-        self._store(rows, cols, shapely.difference(self.pieces[rows, cols], cut))
+        self.store(rows, cols, shapely.difference(self.pieces[rows, cols], cut))
 
     def intersect(self, other):
         """S_l := S_l cap O_l for every l (eq. 20); pieces equal in both, and pieces
@@ -138,7 +138,8 @@ class TiledSets:
             memo.update((keys[k], out[k]) for k in todo)
         return out
 
-    def _store(self, rows, cols, results):
+    def store(self, rows, cols, results):
+        """pieces[rows, cols] := results (each a subset of the piece it replaces), tidied."""
         self.pieces[rows, cols] = self._tidy(results, cols, self.pieces[rows, cols])
 
     def _tidy(self, geoms, cols, previous):

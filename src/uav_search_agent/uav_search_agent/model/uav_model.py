@@ -22,6 +22,7 @@ class EstimatorParams:
     tile_size: float = 50.0                    # m, storage tiling of the Xbar_l (exact)
     max_vertices: int = 250                    # per piece, before outer simplification
     simplify_tolerance: float = 0.25           # m; a simplification grows a piece by <= 5x this (mitre corners)
+    byzantine_tolerance: int = 0               # f: UAVs that may lie with their own keys (estimation/corroboration.py)
 
     def validate(self):
         in_range(self, "estimator.")
