@@ -39,7 +39,8 @@ from uav_search_world.link_faults import LinkFaultParams
 from .mission_data import read_jsonl
 from .presets import DEFAULT as DEFAULT_PRESET, add_preset_argument, load_preset
 from .progress import hms
-from .runner import MissionParams, add_fault_arguments, preset_mission, preset_scenario, run
+from .runner import (MissionParams, add_byzantine_argument, add_fault_arguments, preset_mission, preset_scenario, run,
+                     with_byzantine_tolerance)
 
 MAP_STEP = 191                                   # the paper's Fig. 4
 ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
@@ -75,15 +76,17 @@ def run_dir(out, planner, seed):
     return os.path.join(out, "runs", planner, f"seed{seed:03d}")
 
 
-def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, uavs=None, **options):
+def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, uavs=None, byzantine_tolerance=None,
+            **options):
     """Run one mission into a private directory, then publish it with one rename.
     ``uavs``: the fleet size (default the preset's); ``options``: MissionParams
-    fields set on every run (lose, join, stop_when_certified)."""
+    fields set on every run (lose, join, stop_when_certified); ``byzantine_tolerance``: f, if given."""
     final = run_dir(out, planner, seed)
     tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     preset = load_preset(preset_name)
-    params = replace(mission_params(planner, duration, seed, preset), **options)
+    params = with_byzantine_tolerance(replace(mission_params(planner, duration, seed, preset), **options),
+                                      byzantine_tolerance)
     _, summary, _ = run(preset_scenario(preset, seed, uavs), params, tmp, record_sets=bool(sets_steps),
                         sets_steps=sets_steps)
     os.replace(tmp, final)
@@ -211,6 +214,7 @@ def parse_args(argv):
     ap.add_argument("--stop-when-certified", action="store_true", help="end each run at its certificate")
     ap.add_argument("--uavs", type=int, default=None, help="number of UAVs (default: the preset's)")
     add_fault_arguments(ap)
+    add_byzantine_argument(ap)
     add_preset_argument(ap)
     ap.add_argument("--out", default=None, help="results directory (default results/montecarlo, or "
                     "results/montecarlo-<preset> for another preset)")
@@ -226,6 +230,10 @@ def parse_args(argv):
         ap.error("--mpc-alpha1 values must be finite")
     if not all(0 <= x < 1 for x in args.link_loss):
         ap.error("--link-loss values must lie in [0, 1)")
+    try:
+        with_byzantine_tolerance(MissionParams(), args.byzantine_tolerance).agent.validate()
+    except ValueError as e:
+        ap.error(str(e))
     args.planners = list(dict.fromkeys(args.planners + [f"{ALPHA1}{a:g}" for a in args.mpc_alpha1]))
     args.planners += [f"{p}{LOSS}{x:g}" for x in args.link_loss for p in list(args.planners)]
     return args
@@ -243,7 +251,7 @@ def main(argv=None):
           f"job(s), results in {args.out}", flush=True)
     progress = Progress(total, total - len(todo))
     options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified,
-                   uavs=args.uavs)
+                   uavs=args.uavs, byzantine_tolerance=args.byzantine_tolerance)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(one_run, args.out, p, s, args.duration,
                                map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset, **options)

@@ -50,7 +50,10 @@ class CorroboratedEstimator(SetMembershipEstimator):
         self.heard = {a: SetMembershipEstimator(cone_count, params) for a in sorted(fleet) if a != uav_id}
         self.planning = self._robust.copy()        # Xbar_l cap Ybar_{i,l}
         self.ignored_estimates = 0
-        self._combined = None                      # the authors' pieces last combined (kept alive: ids stay unique)
+        self._others = self._mine = None           # the authors' pieces last combined
+        self._x_t = self._robust.pieces.copy()    # X_T cap tile_t, per (l, t)
+        self._levels = np.tile(self.tiling.boxes, (self.f + 1, cone_count, 1))   # R_0..R_f over the others
+        self._whole = np.ones(self._levels.shape, dtype=bool)               # R_m still the whole tile
         self._target_inputs = {}                   # j -> (ids of the sets combined, result, the sets)
         self._dirty = True                         # an author's sets changed since the last refresh
 
@@ -105,34 +108,57 @@ class CorroboratedEstimator(SetMembershipEstimator):
         return list(self.heard.values()) + [self.own]
 
     def _refresh(self):
+        """Recompute what changed: the others' levels R_m where another author's piece
+        changed, then Xbar and the planning sets where any author's did."""
         if not self._dirty:
             return
         self._dirty = False
-        pieces = np.stack([e.unexplored.pieces for e in self._authors()])        # (A, L, T)
-        if self._combined is None:
-            changed = np.ones(pieces.shape[1:], dtype=bool)
+        shape = self.own.unexplored.pieces.shape
+        others = np.stack([e.unexplored.pieces for e in self.heard.values()] or [np.empty((0,) + shape, dtype=object)])
+        mine = self.own.unexplored.pieces.copy()
+        if self._others is None:
+            others_changed = mine_changed = np.ones(shape, dtype=bool)
         else:
-            changed = np.any(_ids(pieces) != _ids(self._combined), axis=0)
-        rows, cols = np.nonzero(changed)
+            others_changed = np.any(_ids(others) != _ids(self._others), axis=0)
+            mine_changed = _ids(mine) != _ids(self._mine)
+        rows, cols = np.nonzero(others_changed)
         if len(rows):
-            self._combine(rows, cols, pieces[:, rows, cols])
-        self._combined = pieces
+            self._add_others(rows, cols, others[:, rows, cols])
+        rows, cols = np.nonzero(others_changed | mine_changed)
+        if len(rows):
+            self._add_own(rows, cols, mine[rows, cols])
+        self._others, self._mine = others, mine          # kept alive: their ids stay unique
         self._refresh_targets()
 
-    def _combine(self, rows, cols, author_pieces):
-        """Recompute Xbar_l and the planning sets at the (rows, cols) pieces."""
+    def _add_others(self, rows, cols, author_pieces):
+        """R_m over the other authors at the (rows, cols) pieces, from R_m = tile. ``whole``
+        marks an R_m still the whole tile (then R_m cap Y = Y; R_{m-1} whole: R_m stays whole)."""
         boxes = self.tiling.boxes[cols]
-        levels = [boxes.copy() for _ in range(self.f + 1)]          # R_0..R_f
-        for k, mine in enumerate(author_pieces):
-            if k == len(author_pieces) - 1:
-                planning = _clean(shapely.intersection(levels[self.f], mine))
-            active = ~shapely.equals_exact(mine, boxes, 0.0)          # a whole tile clears nothing there
-            if not active.any():
-                continue
+        levels, whole = np.tile(boxes, (self.f + 1, 1)), np.ones((self.f + 1, len(cols)), dtype=bool)
+        for y in author_pieces:
+            active = ~shapely.equals_exact(y, boxes, 0.0)          # a whole tile clears nothing there
             for m in range(self.f, -1, -1):
-                cut = _clean(shapely.intersection(levels[m][active], mine[active]))
-                levels[m][active] = cut if m == 0 else _clean(shapely.union(cut, levels[m - 1][active]))
-        _store_changed(self._robust, rows, cols, levels[self.f])
+                idx = np.flatnonzero(active & ~whole[m - 1]) if m else np.flatnonzero(active)
+                levels[m, idx] = self._level(levels[m, idx], whole[m, idx], y[idx], levels[m - 1, idx] if m else None)
+                whole[m, idx] = False
+        self._levels[:, rows, cols], self._whole[:, rows, cols] = levels, whole
+
+    @staticmethod
+    def _level(level, whole, y, below):
+        """(R_m cap Y) union R_{m-1} (R_{m-1} None: m = 0), R_m whole where ``whole``."""
+        cut = np.empty(len(y), dtype=object)
+        cut[whole] = y[whole]
+        cut[~whole] = _clean(shapely.intersection(level[~whole], y[~whole]))
+        return cut if below is None else _clean(shapely.union(cut, below))
+
+    def _add_own(self, rows, cols, mine):
+        """This UAV's pieces last: planning = R_f cap Ybar_i, Xbar = planning union R_{f-1}."""
+        levels, whole = self._levels[:, rows, cols], self._whole[:, rows, cols]
+        planning = _clean(shapely.intersection(levels[self.f], mine))
+        robust = _clean(shapely.union(planning, levels[self.f - 1]))
+        nobody = whole[self.f - 1]                  # fewer than f others cleared anything: nothing explored
+        robust[nobody] = self._x_t[rows[nobody], cols[nobody]]
+        _store_changed(self._robust, rows, cols, robust)
         _store_changed(self.planning, rows, cols, planning)
 
     def _refresh_targets(self):
