@@ -181,8 +181,9 @@ class CorroboratedEstimator(SetMembershipEstimator):
         union = None
         if kept:
             union = shapely.union_all([shapely.intersection_all(list(c)) for c in combinations(others, kept)])
-        if mine is None:
-            return self._region if union is None else self._tidy(union)
+        if mine is None:            # an empty union can only be rounding (an honest author's set holds the target)
+            union = None if union is None else self._tidy(union)
+            return self._region if union is None or union.is_empty else union
         if union is None:
             return mine
         both = self._tidy(mine.intersection(union), mine)
