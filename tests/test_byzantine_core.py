@@ -249,3 +249,10 @@ def test_an_in_process_liar_breaks_f0_and_not_f1():
             m.step()
             counts[f] += violations(m, honest(m, 2))
     assert counts[1] == 0 and counts[0] > 0, counts
+
+
+def test_inprocess_refuses_an_f_out_of_range(capsys):
+    from uav_search_tools import inprocess
+    with pytest.raises(SystemExit) as e:
+        inprocess.main(["--byzantine-tolerance", "4", "--duration", "1", "--out", "/nonexistent/never"])
+    assert e.value.code == 2 and "estimator.byzantine_tolerance must be an integer in" in capsys.readouterr().err
