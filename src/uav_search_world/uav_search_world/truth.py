@@ -95,9 +95,9 @@ def step_metrics(k, period, estimates, ids, targets, check_invariant=True, cache
     rec["targets_detected"] = len(known & {t.target_id for t in targets})
     rec["detected_target_ids"] = sorted(known & {t.target_id for t in targets})
     rec["targets_known_by_all"] = min(len(set(e.targets)) for e in estimates) if estimates else 0
-    rec["invariant_violations"] = 0
-    if check_invariant:
-        rec["invariant_violations"] = sum(len(invariant_violations(i, e, targets)) for i, e in zip(ids, estimates))
+    by_uav = {str(i): len(invariant_violations(i, e, targets)) for i, e in zip(ids, estimates)} if check_invariant else {}
+    rec["invariant_violations"] = sum(by_uav.values())
+    rec["invariant_violations_by_uav"] = by_uav
     if states is not None:
         rec["uav_states"] = {str(i): [s.x, s.y, s.z, s.heading] for i, s in sorted(states.items())}
     return rec
@@ -128,16 +128,34 @@ def area_at(records, t, period):
     return None
 
 
-def summarize(records, scenario, wall, period):
-    """Mission summary: detection times, the certificate, area left, compute time."""
+def violations_by_uav(records):
+    """{uav id: invariant violations summed over ``records``}, every UAV measured."""
+    out = {}
+    for r in records:
+        for i, n in r.get("invariant_violations_by_uav", {}).items():
+            out[i] = out.get(i, 0) + n
+    return dict(sorted(out.items(), key=lambda item: int(item[0])))
+
+
+def honest_violations(by_uav, liars):
+    """The violations of every UAV not in ``liars`` (the declared liar set of an insider run)."""
+    return sum(n for i, n in by_uav.items() if int(i) not in set(liars))
+
+
+def summarize(records, scenario, wall, period, liars=None):
+    """Mission summary: detection times, the certificate, area left, compute time.
+    ``liars``: the UAVs declared lying (an insider run): then ``honest_violations``,
+    the goal "0 violations for every honest UAV" as a number."""
     n_targets = len(scenario.targets)
     threshold = certify_threshold(scenario.params)
     certify, certify_exact = time_to_certify(records, threshold)
 
+    by_uav = violations_by_uav(records)
+
     def first(pred):
         return next((r["time"] for r in records if pred(r)), None)
 
-    return {
+    summary = {
         "seed": scenario.seed,
         "steps": len(records),
         "simulated_time": len(records) * period,
@@ -152,6 +170,10 @@ def summarize(records, scenario, wall, period):
         "unexplored_area_at": {f"{t:g}": area_at(records, t, period) for t in CHECKPOINTS},
         "unexplored_area_end": records[-1]["unexplored_area"] if records else None,
         "invariant_violations": sum(r["invariant_violations"] for r in records),
+        "invariant_violations_by_uav": by_uav,
         "compute_time": wall,
         "real_time_factor": (len(records) * period / wall) if wall > 0 else None,
     }
+    if liars is not None:
+        summary.update(liars=sorted(liars), honest_violations=honest_violations(by_uav, liars))
+    return summary
