@@ -28,6 +28,7 @@ the caller ends each wait with ``expire``.
 """
 import time
 
+from uav_search_agent.evidence import Evidence
 from uav_search_agent.percentiles import figures_ms
 from uav_search_agent.usage import process_usage
 
@@ -42,6 +43,7 @@ class AgentStep:
         self.share, self.planned_out = share, planned
         self.wait_timeout, self.clock = wait_timeout, clock
         self.warn = warn or (lambda line: None)
+        self.evidence = Evidence(self.uav_id, agent.params.dynamics, self.warn)   # evidence.py: lies named
         self.period = None                # realtime mode: the period T, which bounds the wait
         self.step, self.neighbours = None, ()
         self.fused = self.planned = False
@@ -103,6 +105,7 @@ class AgentStep:
         are heard whatever its step and sender; (start_state, inputs) is kept for
         the step's plan if it is a lower id's and not late."""
         start, inputs, claims = plan
+        self.evidence.plan(sender, step, start, inputs)
         self.agent.hear(sender, step, claims)
         if sender > self.uav_id or (self.step is not None and step < self.step):
             return          # a broadcast this UAV never uses (Sec. V: only lower ids plan first), or too late
@@ -173,7 +176,7 @@ class AgentStep:
         return {"uav": self.uav_id, "last_step": self.step, "late_fused": self.late_fused,
                 "waits_timed_out": self.waits_timed_out, "estimate_gaps": self.agent.stream.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
-                "rejections": rejections, "usage": process_usage()}
+                "rejections": rejections, "accused": self.evidence.summary(), "usage": process_usage()}
 
     def save_stats(self, file, rejections):
         """``stats`` as JSON into ``file`` (durable_files.ReservedFile: its space taken at

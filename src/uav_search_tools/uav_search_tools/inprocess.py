@@ -12,6 +12,7 @@ import sys
 
 from uav_search_world.scenario import Scenario
 
+from .insider import add_liar_argument, insider_mission
 from .presets import add_preset_argument, load_preset
 from .progress import MissionProgress, human_summary
 from .runner import add_fault_arguments, preset_mission, preset_scenario, run
@@ -27,6 +28,7 @@ def main(argv=None):
     ap.add_argument("--stop-when-certified", action="store_true",
                     help="end the mission once every UAV's phi(Xbar_i) <= 0.1%% of the region")
     add_fault_arguments(ap)
+    add_liar_argument(ap)
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
@@ -45,11 +47,16 @@ def main(argv=None):
     unknown = sorted({i for i, _ in args.lose + args.join} - set(ids))
     if unknown:
         ap.error(f"--lose/--join: UAV(s) {unknown} not in the fleet {ids}")
+    try:
+        mission = insider_mission(scenario, params, args.liar)
+    except ValueError as exc:
+        ap.error(str(exc))
     steps = int(round(args.duration / params.agent.dynamics.period))
     sets_steps = set(args.sets_steps) if args.sets_steps else (None if args.record_sets else {steps - 1})
     progress = MissionProgress(steps, params.agent.dynamics.period)
     try:
-        _, summary, _ = run(scenario, params, out, True, sets_steps=sets_steps, progress=lambda r, n: progress.update(r))
+        _, summary, _ = run(scenario, params, out, True, sets_steps=sets_steps, progress=lambda r, n: progress.update(r),
+                            mission=mission)
     except KeyboardInterrupt:
         progress.close()
         with open(os.path.join(out, "summary.json")) as f:

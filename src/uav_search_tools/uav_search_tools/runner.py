@@ -35,6 +35,7 @@ import time
 from uav_search_agent.agent import Agent, AgentParams
 from uav_search_agent.planning.raster import TemplateLibrary
 from uav_search_agent.agent_step import AgentStep
+from uav_search_agent.evidence import gather
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
 from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
@@ -135,18 +136,24 @@ class Mission:
                             self.params.check_invariant, [self.union_caches.setdefault(i, {}) for i in ids],
                             dict(self.world.states), certify_threshold(self.scenario.params))
 
+    def summary_fields(self, summary):
+        """What the mission adds to its ``summary``: the fleet's accusations (evidence.py)."""
+        return {"accused": gather(s.evidence.summary() for s in self.agent_steps.values())}
+
     def sets_record(self, k):
         """Every UAV's sets after step k (after fusion), for figures and the independent checker."""
         return sets_row(k, {i: a.estimator for i, a in self.agents.items()})
 
 
-def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None):
-    """Run a whole mission; returns (records, summary, mission). Writes files if
+def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None,
+        mission=None):
+    """Run a whole mission (``mission``: a Mission of ``scenario`` and ``params`` made
+    by the caller, e.g. insider.py's); returns (records, summary, mission). Writes files if
     out_dir (results.ResultsWriter); with record_sets, every UAV's sets at every
     step, or at the steps in ``sets_steps``, to sets.jsonl. ``progress(record,
     steps)`` is called after every step. Ctrl-C ends it as "interrupted", with
     everything up to the last step written, and re-raises."""
-    mission = Mission(scenario, params)
+    mission = mission or Mission(scenario, params)
     writer = ResultsWriter(out_dir, scenario)
     records, status = [], "aborted"
     t0 = time.perf_counter()
@@ -167,6 +174,7 @@ def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progr
     finally:
         summary = summarize(records, scenario, time.perf_counter() - t0, mission.period)
         summary["planner"] = params.planner
+        summary.update(mission.summary_fields(summary))
         if params.lose or params.join:
             summary["uav_faults"] = {"lose": [list(e) for e in params.lose], "join": [list(e) for e in params.join]}
         summary = writer.finish(outcome(summary, status))

@@ -138,14 +138,13 @@ def violations_by_uav(records):
 
 
 def honest_violations(by_uav, liars):
-    """The violations of every UAV not in ``liars`` (the declared liar set of an insider run)."""
+    """The violations of every UAV not in ``liars`` (the declared liar set of an insider
+    run, tools insider.py): the goal "0 violations for every honest UAV" as a number."""
     return sum(n for i, n in by_uav.items() if int(i) not in set(liars))
 
 
-def summarize(records, scenario, wall, period, liars=None):
-    """Mission summary: detection times, the certificate, area left, compute time.
-    ``liars``: the UAVs declared lying (an insider run): then ``honest_violations``,
-    the goal "0 violations for every honest UAV" as a number."""
+def summarize(records, scenario, wall, period):
+    """Mission summary: detection times, the certificate, area left, compute time."""
     n_targets = len(scenario.targets)
     threshold = certify_threshold(scenario.params)
     certify, certify_exact = time_to_certify(records, threshold)
@@ -155,7 +154,7 @@ def summarize(records, scenario, wall, period, liars=None):
     def first(pred):
         return next((r["time"] for r in records if pred(r)), None)
 
-    summary = {
+    return {
         "seed": scenario.seed,
         "steps": len(records),
         "simulated_time": len(records) * period,
@@ -174,6 +173,3 @@ def summarize(records, scenario, wall, period, liars=None):
         "compute_time": wall,
         "real_time_factor": (len(records) * period / wall) if wall > 0 else None,
     }
-    if liars is not None:
-        summary.update(liars=sorted(liars), honest_violations=honest_violations(by_uav, liars))
-    return summary
