@@ -96,16 +96,30 @@ class Evidence:
         why = plan_jump(previous, step, start, self.dynamics)
         return self._accuse(Accusation(sender, step, "plan-jump", why)) if why else None
 
-    def observe(self, cone_fovs, own_targets, detections):
-        """After i's own update: the cone each detected target was seen through."""
+    def observe(self, agent, detections):
+        """After ``agent``'s own update (f >= 1: its own-only record, corroboration.py):
+        the cone each detected target was seen through."""
+        if not detections or not getattr(agent, "byzantine_tolerance", 0):  # TEMP
+            return
+        _, cone_fovs = agent.geometry.cone_footprints(agent.state, agent.params.seeker)
+        own = agent.estimator.own.targets
         for j in detections:
-            l = seen_from(own_targets[j], cone_fovs)
+            l = seen_from(own[j], cone_fovs)
             if l is not None:
                 self.cones_seen.setdefault(j, set()).add(l)
 
-    def records(self, step, own_targets, authors):
-        """Check every author's record sets ({author: (targets, unexplored)}, each
-        the intersection of what it signed) against i's own detections."""
+    def records(self, step, agent):
+        """Check ``agent``'s record sets of every author (f >= 1: the intersection of
+        what each signed, corroboration.py) against its own detections."""
+        if not getattr(agent, "byzantine_tolerance", 0):  # TEMP
+            return []
+        own_targets = agent.estimator.own.targets
+        authors = {a: (e.targets, e.unexplored) for a, e in agent.estimator.heard.items()}
+        return self.clears(step, own_targets, authors)
+
+    def clears(self, step, own_targets, authors):
+        """The new accusations of clears over i's detections; ``authors``: {author:
+        (targets, unexplored)}."""
         out = []
         for a, (targets, unexplored) in sorted(authors.items()):
             for j, cones in sorted(self.cones_seen.items()):

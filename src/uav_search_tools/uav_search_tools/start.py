@@ -31,6 +31,7 @@ import signal
 import sys
 import time
 
+from uav_search_agent.evidence import gather
 from uav_search_agent.parameters import AgentNodeParams
 from uav_search_agent.params_io import build, flatten, read_params_file, write_params_file
 from uav_search_agent.protocol.signing import create_keystore
@@ -294,6 +295,7 @@ def _report(out, code, t0, figures, fleet, period):
     if fleet.all_lost():
         summary["status"], summary["failed"] = "aborted", True
     summary["agents"] = _agent_stats(out)
+    summary["accused"] = gather(s.get("accused") for s in summary["agents"].values())    # evidence.py
     try:                           # on a full disk the world's summary stays, and the reason is printed
         if figures and summary.get("steps"):
             from .plot import mission_figures
