@@ -99,7 +99,7 @@ class Evidence:
     def observe(self, agent, detections):
         """After ``agent``'s own update (f >= 1: its own-only record, corroboration.py):
         the cone each detected target was seen through."""
-        if not detections or not getattr(agent, "byzantine_tolerance", 0):  # TEMP
+        if not detections or not agent.byzantine_tolerance:
             return
         _, cone_fovs = agent.geometry.cone_footprints(agent.state, agent.params.seeker)
         own = agent.estimator.own.targets
@@ -111,7 +111,7 @@ class Evidence:
     def records(self, step, agent):
         """Check ``agent``'s record sets of every author (f >= 1: the intersection of
         what each signed, corroboration.py) against its own detections."""
-        if not getattr(agent, "byzantine_tolerance", 0):  # TEMP
+        if not agent.byzantine_tolerance:
             return []
         own_targets = agent.estimator.own.targets
         authors = {a: (e.targets, e.unexplored) for a, e in agent.estimator.heard.items()}
