@@ -63,6 +63,23 @@ def test_all_explored_breaks_honest_uavs_without_tolerance(mode, seed):
     assert summary["honest_violations"] > 0 and summary["failed"]
 
 
+@pytest.mark.parametrize("seed, start", [(1, 0.0), (2, 2.0), (3, 5.0), (4, 2.0)])
+@pytest.mark.parametrize("mode", MODES)
+def test_one_liar_breaks_no_honest_uav_with_tolerance_one(mode, seed, start):
+    records, summary, _ = insider_run(seed, mode, f=1, start=start)
+    honest = [str(i) for i in (1, 3)]
+    assert len(records) == 24 and summary["liars"] == {str(LIAR): mode}
+    assert summary["honest_violations"] == 0
+    assert all(r["invariant_violations_by_uav"][i] == 0 for r in records for i in honest)
+    assert set(summary["accused"]) <= {str(LIAR)}                 # an honest UAV is never named
+
+
+def test_a_record_clearing_what_an_honest_uav_detected_names_its_author():
+    _, summary, told = insider_run(2, "all-explored-relay", f=1, start=0.0)
+    assert summary["accused"].get(str(LIAR), 0) >= 1 and set(summary["accused"]) == {str(LIAR)}
+    assert any(f"UAV {LIAR} lied (cleared-over-detection" in line for line in told)
+
+
 def test_a_far_plan_names_its_sender_and_no_one_else():
     _, summary, told = insider_run(1, "far-plan", f=0, duration=6.0)
     assert summary["accused"].get(str(LIAR), 0) >= 1 and set(summary["accused"]) == {str(LIAR)}
@@ -89,17 +106,20 @@ def test_an_honest_plan_never_jumps_whatever_input_was_applied():
 
 def test_a_record_clearing_a_detected_target_names_its_author():
     tiling = Tiling(SMALL, 50.0)
-    seen = shapely.box(60, 60, 66, 66)                   # UAV 1's own X_{1,7}, seen from cone 3
+    seen = shapely.box(60, 60, 66, 66)                   # UAV 1's own X_{1,7}
+
+    def clear(*cut):                                     # X_T minus cut[l] for each cone l
+        sets = TiledSets.full(tiling, 8)
+        sets.subtract(list(cut))
+        return sets
+    everywhere = clear(*[shapely.box(50, 50, 80, 80)] * 8)
+    one_cone_left = clear(*[shapely.box(50, 50, 80, 80)] * 7, EMPTY)          # cone 8 not looked from
+    touching = clear(*[shapely.box(50, 50, 80, 80)] * 7, shapely.box(50, 50, 66, 80))   # leaves x = 66
     ev = Evidence(1, DynamicsParams())
-    ev.cones_seen[7] = {2}
-    cleared = TiledSets.full(tiling, 8)
-    cleared.subtract([EMPTY, EMPTY, shapely.box(50, 50, 80, 80)] + [EMPTY] * 5)
-    touching = TiledSets.full(tiling, 8)
-    touching.subtract([EMPTY, EMPTY, shapely.box(50, 50, 66, 80)] + [EMPTY] * 5)     # leaves x = 66 of the set
-    got = ev.clears(5, {7: seen}, {2: ({}, cleared), 3: ({7: seen}, cleared), 4: ({}, touching),
-                                   5: ({}, TiledSets.full(tiling, 8))})
+    got = ev.clears(5, {7: seen}, {2: ({}, everywhere), 3: ({7: seen}, everywhere), 4: ({}, touching),
+                                   5: ({}, one_cone_left), 6: ({}, TiledSets.full(tiling, 8))})
     assert [(a.uav, a.kind) for a in got] == [(2, "cleared-over-detection")]
-    assert ev.clears(6, {7: seen}, {2: ({}, cleared)}) == []            # named once per (author, target, cone)
+    assert ev.clears(6, {7: seen}, {2: ({}, everywhere)}) == []          # named once per (author, target)
     assert ev.summary() == {"2": 1} and gather([ev.summary(), {"2": 2, "4": 1}]) == {"2": 3, "4": 1}
 
 

@@ -93,7 +93,6 @@ class AgentStep:
         self.busy = dict.fromkeys(self.busy, 0.0)
         self.t_observed = self.clock() if self.clock else None
         self._work("estimator", self.agent.observe, state, detections)
-        self.evidence.observe(self.agent, detections)
         self.agent.in_range(step, self.neighbours)
         self.share(step, self._work("estimator", self.agent.share, step, self.neighbours))
         self._mark("estimate_out")

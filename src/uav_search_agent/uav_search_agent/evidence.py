@@ -7,13 +7,14 @@ guarantee: the robust estimator (f = estimator.byzantine_tolerance) holds
 whether or not a liar is named.
 
 - Cleared over a detection. i's own-only target set X_{i,j} holds target j
-  (own measurements only). Where i saw j through cone l (X_{i,j} met only
-  F_{i,l} of its footprint when it was measured), an author a whose record
-  (its own clears, grow-only) leaves no point of X_{i,j} in Ybar_{a,l} and
-  does not list j claims it looked at j from cone l and saw nothing. An
-  honest a would then have detected j, unless (10) fails for cone l at x_j
-  although i's viewpoint in C_l saw it: with partly hidden targets that is
-  possible, so this is evidence, not proof.
+  (own measurements only). An author a whose record (its own clears,
+  grow-only) leaves no point of X_{i,j} in any Ybar_{a,l} and does not list j
+  claims it looked at x_j from every cone and saw nothing. Every target
+  satisfies (10) for at least one cone l (the model's assumption; the world
+  draws targets so), and an honest a with x_j in F_{a,l} for that cone would
+  have detected j and listed it: a lied. One cone is not enough: a target
+  hidden from part of cone l can be seen by i through l and missed by an
+  honest a through l (measured: an honest UAV named by that rule on seed 1).
 - A plan that jumps. A plan's start state is the sender's state x_k. Its
   earlier plan (step k0 < k, start s0, inputs u) puts it at f(s0, u_0) at
   k0 + 1 (eq. 28); every period moves it at most V T (constant speed). So
@@ -31,7 +32,6 @@ import numpy as np
 import shapely
 
 from uav_search_agent.model.dynamics import step as dynamics_step
-from uav_search_agent.model.polygons import AREA_TOLERANCE
 
 POSITION_TOLERANCE = 0.01        # m: float rounding of a state through a message
 
@@ -63,17 +63,10 @@ def plan_jump(previous, step, start, dynamics):
     return None
 
 
-def seen_from(target_set, cone_fovs):
-    """The cone l through which a target in ``target_set`` was seen, if only one
-    F_{i,l} meets it (with positive area), else None."""
-    met = np.flatnonzero(shapely.area(shapely.intersection(cone_fovs, target_set)) > AREA_TOLERANCE)
-    return int(met[0]) if len(met) == 1 else None
-
-
-def cleared_over(target_set, unexplored, l):
-    """Does Ybar_l (TiledSets) leave no point of ``target_set``? (closed: touching is not cleared)"""
+def cleared_everywhere(target_set, unexplored):
+    """Does every Ybar_l (TiledSets) leave no point of ``target_set``? (closed: touching is not cleared)"""
     tiles = unexplored.tiling.overlapping(target_set.bounds)
-    return not bool(np.any(shapely.intersects(unexplored.pieces[l, tiles], target_set)))
+    return not bool(np.any(shapely.intersects(unexplored.pieces[:, tiles], target_set)))
 
 
 class Evidence:
@@ -82,9 +75,8 @@ class Evidence:
         self.uav_id, self.dynamics = uav_id, dynamics
         self.tell = tell or (lambda line: None)
         self.accused = Counter()          # uav -> accusations
-        self.cones_seen = {}              # target j -> cones i saw it through
         self._plans = {}                  # sender -> (step, start, inputs) of its latest plan
-        self._named = set()               # (uav, j, l) already named for a clear
+        self._named = set()               # (uav, j) already named for a clear
 
     def plan(self, sender, step, start, inputs):
         """Check a plan heard from ``sender``; the Accusation, or None."""
@@ -96,18 +88,6 @@ class Evidence:
         why = plan_jump(previous, step, start, self.dynamics)
         return self._accuse(Accusation(sender, step, "plan-jump", why)) if why else None
 
-    def observe(self, agent, detections):
-        """After ``agent``'s own update (f >= 1: its own-only record, corroboration.py):
-        the cone each detected target was seen through."""
-        if not detections or not agent.byzantine_tolerance:
-            return
-        _, cone_fovs = agent.geometry.cone_footprints(agent.state, agent.params.seeker)
-        own = agent.estimator.own.targets
-        for j in detections:
-            l = seen_from(own[j], cone_fovs)
-            if l is not None:
-                self.cones_seen.setdefault(j, set()).add(l)
-
     def records(self, step, agent):
         """Check ``agent``'s record sets of every author (f >= 1: the intersection of
         what each signed, corroboration.py) against its own detections."""
@@ -118,20 +98,17 @@ class Evidence:
         return self.clears(step, own_targets, authors)
 
     def clears(self, step, own_targets, authors):
-        """The new accusations of clears over i's detections; ``authors``: {author:
-        (targets, unexplored)}."""
+        """The new accusations of clears over i's own target sets; ``authors``:
+        {author: (targets, unexplored)}."""
         out = []
         for a, (targets, unexplored) in sorted(authors.items()):
-            for j, cones in sorted(self.cones_seen.items()):
-                if a == self.uav_id or j in targets or j not in own_targets:
+            for j, xj in sorted(own_targets.items()):
+                if a == self.uav_id or j in targets or (a, j) in self._named or not cleared_everywhere(xj, unexplored):
                     continue
-                for l in sorted(cones):
-                    if (a, j, l) not in self._named and cleared_over(own_targets[j], unexplored, l):
-                        self._named.add((a, j, l))
-                        out.append(self._accuse(Accusation(
-                            a, step, "cleared-over-detection",
-                            f"its record clears cone {l + 1} over target {j}, which UAV {self.uav_id} saw "
-                            f"from cone {l + 1}, and does not list it")))
+                self._named.add((a, j))
+                out.append(self._accuse(Accusation(
+                    a, step, "cleared-over-detection", f"its record clears every cone over target {j}, which "
+                    f"UAV {self.uav_id} detected, and does not list it")))
         return out
 
     def summary(self):
