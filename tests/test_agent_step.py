@@ -14,6 +14,7 @@ class FakeAgent:
     def __init__(self, uav_id):
         self.uav_id, self.state, self.calls = uav_id, None, []
         self.stream = SimpleNamespace(gaps=0)
+        self.evidence = SimpleNamespace(plan=lambda *a: None, records=lambda *a: [], summary=dict, tell=None)
 
     def observe(self, state, detections):
         self.state = state

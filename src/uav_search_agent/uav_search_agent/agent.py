@@ -14,6 +14,7 @@ from uav_search_agent.estimation.corroboration import CorroboratedEstimator
 from uav_search_agent.estimation.estimate_delta import DeltaSender, PieceDigests, SharingParams
 from uav_search_agent.estimation.estimator import EstimatorParams, SetMembershipEstimator
 from uav_search_agent.estimation.stream import EstimateStream
+from uav_search_agent.evidence import Evidence
 from uav_search_agent.planning.mpc import MpcParams
 from uav_search_agent.planning.tracker import TrackingParams
 from uav_search_agent.model.seeker import ConeGeometry, SeekerParams
@@ -62,6 +63,7 @@ class Agent:
         self.planner = make_planner(params.planner, params, self.geometry, self.planning_sets(),
                                     ids.index(uav_id), len(ids), library, ids)
         self.state = None
+        self.evidence = Evidence(uav_id, params.dynamics)    # what the others signed that proves a lie
         self.sender, self.stream = self._estimate_channel(params, bounds)
         self.record_sender, self.record_stream = (self._estimate_channel(params, bounds) if self.byzantine_tolerance
                                                   else (None, None))

@@ -34,7 +34,6 @@ the caller ends each wait with ``expire``.
 """
 import time
 
-from uav_search_agent.evidence import Evidence
 from uav_search_agent.percentiles import figures_ms
 from uav_search_agent.usage import process_usage
 
@@ -49,7 +48,8 @@ class AgentStep:
         self.share, self.planned_out, self.share_record = share, planned, share_record
         self.wait_timeout, self.clock = wait_timeout, clock
         self.warn = warn or (lambda line: None)
-        self.evidence = Evidence(self.uav_id, agent.params.dynamics, self.warn)   # evidence.py: lies named
+        self.evidence = agent.evidence           # evidence.py: lies named, counted per UAV
+        self.evidence.tell = self.warn
         self.period = None                # realtime mode: the period T, which bounds the wait
         self.step, self.neighbours = None, ()
         self.fused = self.planned = False
