@@ -48,6 +48,8 @@ class AgentStep:
         self.share, self.planned_out, self.share_record = share, planned, share_record
         self.wait_timeout, self.clock = wait_timeout, clock
         self.warn = warn or (lambda line: None)
+        self.evidence = agent.evidence           # evidence.py: lies named, counted per UAV
+        self.evidence.tell = self.warn
         self.period = None                # realtime mode: the period T, which bounds the wait
         self.step, self.neighbours = None, ()
         self.fused = self.planned = False
@@ -128,6 +130,7 @@ class AgentStep:
         are heard whatever its step and sender; (start_state, inputs) is kept for
         the step's plan if it is a lower id's and not late."""
         start, inputs, claims = plan
+        self.evidence.plan(sender, step, start, inputs)
         self.agent.hear(sender, step, claims)
         if sender > self.uav_id or (self.step is not None and step < self.step):
             return          # a broadcast this UAV never uses (Sec. V: only lower ids plan first), or too late
@@ -167,6 +170,7 @@ class AgentStep:
                 for estimate in copies:
                     self._work("estimator", self.agent.fuse, estimate)
             self._fuse_records(k)
+            self._work("estimator", self.evidence.records, k, self.agent)
             self.fused, gave_up = True, bool(missing)
             self._mark("fused")
         lower = [n for n in self.neighbours if n < self.uav_id]
@@ -214,7 +218,7 @@ class AgentStep:
                 "waits_timed_out": self.waits_timed_out, "not_coming": self.not_coming_told,
                 "estimate_gaps": self.agent.stream.gaps,
                 "step_phases_ms": {name: figures_ms(v) for name, v in self.phases.items()},
-                "rejections": rejections, "usage": process_usage()}
+                "rejections": rejections, "accused": self.evidence.summary(), "usage": process_usage()}
 
     def save_stats(self, file, rejections):
         """``stats`` as JSON into ``file`` (durable_files.ReservedFile: its space taken at
