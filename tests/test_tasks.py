@@ -172,3 +172,20 @@ def test_stale_claims_are_taken_only_by_an_idle_uav():
     b.hear(2, 25, Claims((1,), ()))
     b.tick(25, in_range=())
     assert set(b.live()) == {2} and set(b.stale()) == {3}           # 3: no news for 25 > 20 steps
+
+
+def test_a_stale_claimer_the_heard_majority_outlasts_is_taken_over_by_a_busy_uav():
+    """A claimer without news while most of the others are heard from is likely
+    lost: a UAV with fewer lanes left than its stale ones takes a fair share
+    before it is idle; when most of the others are stale too (the fleet is
+    scattered, not one UAV lost), or it has as many left, it does not race them."""
+    from uav_search_agent.planning.tasks import allocate
+    stale = {3: frozenset({2, 3, 5})}
+    args = dict(valued={0, 1, 2, 3, 4, 5}, pending=lambda t: t == 0, cost=lambda t: t)
+    early = allocate(1, (0,), held={2: frozenset({1}), 4: frozenset({4})}, stale=stale, **args)
+    assert early.taken == (2,) and early.mine == (0, 2)            # ceil(3 / 3) = 1, the cheapest
+    scattered = allocate(1, (0,), held={2: frozenset({1})}, stale={**stale, 4: frozenset({4})}, **args)
+    assert scattered.taken == ()
+    busy = allocate(1, (0, 1, 4), held={2: frozenset(), 4: frozenset()}, stale=stale,
+                    **{**args, "pending": lambda t: t in (0, 1, 4)})
+    assert busy.taken == ()

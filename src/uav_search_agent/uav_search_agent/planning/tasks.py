@@ -147,8 +147,9 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None):
     loads[uav_id] = len(valued.intersection(mine))
     todo = [t for t in mine if pending(t)]
     taken = free_block(free, loads, uav_id)
-    if not todo and not taken and stale_tasks:
-        left = sorted(valued & stale_tasks)
+    left = sorted(valued & stale_tasks)
+    idle = not todo and not taken
+    if left and (idle or len(held) > len(stale) and len(todo) + len(taken) < len(left)):
         for _ in range(math.ceil(len(left) / (1 + len(held)))):
             taken.append(min(left, key=lambda t: (cost(t), t)))
             left.remove(taken[-1])
