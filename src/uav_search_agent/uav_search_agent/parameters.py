@@ -147,6 +147,7 @@ AGENT_DOCS = {
     "cover.claim_lease": Doc("a UAV's task claims lapse after this long in range without a plan from it "
                              "(lost-link; docs/model.md, Cover)", "s", 0.5, 3600.0),
     "cover.claim_timeout": Doc("a UAV's task claims are stale after this long without news of a plan of it "
-                               "(heard, or relayed by the others): only an idle UAV takes them", "s", 1.0, 36000.0),
+                               "(heard, or relayed by the others): a UAV takes them when idle, or when it has fewer "
+                               "lanes left and most of the others are heard from (docs/model.md, Cover)", "s", 1.0, 36000.0),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0001, 1.0),
 }

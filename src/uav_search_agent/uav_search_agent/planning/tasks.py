@@ -10,8 +10,7 @@ when it is out of range). A claim lapses when its claimer goes silent
 (lost-link): ``lease`` steps in range (the observation lists it as a neighbour)
 without a plan from it. A claim without news of a plan of it for ``timeout``
 steps is *stale*: its claimer may be lost, or busy out of range (the relay only
-carries plans within range; a big fleet is out of range most of the time), so
-only an idle UAV (nothing of its own left to fly) takes stale tasks. At the start every UAV is taken to hold its
+carries plans within range; a big fleet is out of range most of the time). At the start every UAV is taken to hold its
 racetrack share (lanes.balanced_share) until it is heard or lapses.
 
 Allocation (``allocate``): a sequential auction in id order (the paper's
@@ -32,10 +31,12 @@ the lower id's. UAV i, knowing the live claims of the others:
      coordination, every UAV running the same deterministic deal on what it knows;
   3. releases its costliest pending task (not the one it flies) when some live
      UAV holds at least 2 fewer (a UAV that joins): then it does not take it back;
-  4. with nothing of its own left to fly and no free task, takes a fair share
-     ceil(S / live UAVs) of the S stale tasks (valued), cheapest first: a lost
-     UAV out of everyone's range is taken over once the others are done, and a
-     busy one out of range is not raced for its lanes while they are busy.
+  4. with nothing of its own left to fly and no free task, or with fewer left
+     than the S stale tasks (valued) while the live others outnumber the stale
+     ones, takes a fair share ceil(S / live UAVs) of them, cheapest first: a lost
+     UAV out of everyone's range is taken over while the others still fly their
+     own, and in a scattered fleet (most others stale) a busy one out of range is
+     not raced for its lanes.
 Claims only route the fleet; the guarantee never depends on them.
 """
 import math
@@ -134,8 +135,8 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None):
     Dubins cost of task t from where it is (the costliest is released, rule 3; the
     tasks taken are flown in the shortest Dubins tour, cover.py); ``keep``: the task
     it flies (never released); ``stale``: {uav: task ids} of the others without news
-    for the timeout, taken (cheapest first, a fair share) only when it has nothing
-    else to fly."""
+    for the timeout, taken (cheapest first, a fair share) when it has nothing else
+    to fly, or fewer left than them while the live others outnumber the stale (rule 4)."""
     lower = set().union(*(c for j, c in held.items() if j < uav_id))
     dropped = [t for t in mine if t in lower]
     mine = [t for t in mine if t not in lower]
