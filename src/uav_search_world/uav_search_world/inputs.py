@@ -5,7 +5,7 @@ size bound and signed by i's key (the node checks that). It is then accepted whe
 
 - it names UAV i: a UAV speaks only for itself;
 - the mission is under way (step 0 began, the mission did not finish) and it
-  is for the current step k. An estimate may also be *late*, for an earlier
+  is for the current step k. An estimate (or a record) may also be *late*, for an earlier
   step: it is still relayed (fusing an older estimate is sound, eq. 6) but no
   longer counts for step k, nor is it measured;
 - and, for a control or a plan, its content is within bounds (the node
@@ -19,7 +19,7 @@ the first (the UAV's latest word), and an estimate or plan is relayed as often
 as it is accepted.
 """
 
-KINDS = ("control", "estimate", "plan")
+KINDS = ("control", "estimate", "plan", "record")     # record: with estimator.byzantine_tolerance >= 1
 
 
 class StepInputs:
@@ -46,7 +46,7 @@ class StepInputs:
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
         if claimed != uav:
             return f"on /uav{uav}/ topics but names UAV {claimed}"
-        late_ok = kind == "estimate" and step < self.step
+        late_ok = kind in ("estimate", "record") and step < self.step
         if not self.open or step > self.step or (step < self.step and not late_ok):
             return f"UAV {uav} {kind} for step {step}, world at step {self.step}"
         return None

@@ -9,7 +9,7 @@ The node is its adapter: it turns messages into calls (``admits``, then
 its ``port`` into messages:
   port.agents_ready() -> bool            every agent on the graph
   port.step_began(StepStart)             /clock, the graph, the truth, the observations
-  port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes
+  port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes (kind: estimate, plan, record)
   port.publish_metrics(record)           a step's metrics (from the metrics thread)
   port.mission_ended(summary)            the last MissionState
   port.get_logger()                      .warning(line), .error(line)
@@ -23,7 +23,7 @@ from uav_search_agent.usage import process_usage
 from .inputs import StepInputs
 from .metrics_worker import MetricsWorker
 from .mission_stats import MissionStats
-from .relay import Relay, receivers
+from .relay import Relay, addressees
 from .results import ResultsWriter, mission_summary
 from .step_loop import StepLoop
 from .world import footprint_polygon
@@ -170,9 +170,15 @@ class WorldMission:
         self._forward("plan", uav, raw, t_received)
         self._arrived("plan", uav)
 
+    def record(self, uav, raw, t_received):
+        """Relay UAV ``uav``'s signed record (its own clears: estimator.byzantine_tolerance >= 1) unchanged
+        to its connected component; no step waits for a record and the metrics never read one."""
+        self.stats.record_bytes.append(len(raw))
+        self._forward("record", uav, raw, t_received)
+
     def _forward(self, kind, uav, raw, t_received):
         self.port.relay(self.relay.send(self.world.step_index, kind, uav, raw, self.links))
-        if receivers(self.links, uav):
+        if addressees(kind, self.links, uav):
             self.stats.relayed(kind, t_received)
 
     def _arrived(self, kind, uav):

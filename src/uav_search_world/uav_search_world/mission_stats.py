@@ -13,6 +13,7 @@ class MissionStats:
         self.clock = clock
         self.phases, self.phase, self.t_step = [], {}, None
         self.estimate_bytes, self.plan_bytes = [], []     # serialized sizes of what the relay carried
+        self.record_bytes = []                            # records: only with estimator.byzantine_tolerance >= 1
         self.relay_hold = {}               # kind -> [ms from the callback to the copies handed to DDS]
 
     def step_began(self):
@@ -35,6 +36,8 @@ class MissionStats:
         out = {"step_timing_ms_median": self._phase_medians(),
                "estimate_bytes": _sizes(self.estimate_bytes, simulated_time, uav_count),
                "plan_bytes": _sizes(self.plan_bytes, simulated_time, uav_count), "relay_hold_ms": {}}
+        if self.record_bytes:
+            out["record_bytes"] = _sizes(self.record_bytes, simulated_time, uav_count)
         for kind, held in sorted(self.relay_hold.items()):
             out["relay_hold_ms"][kind] = figures_ms(held)
         return out

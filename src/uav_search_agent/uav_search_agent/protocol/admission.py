@@ -32,7 +32,7 @@ is bounded by the window.
 """
 from collections import Counter
 
-ONE_PER_STEP = ("estimate", "plan", "control", "observation")     # an honest sender's kinds, one per step
+ONE_PER_STEP = ("estimate", "plan", "control", "observation", "record")     # an honest sender's kinds, one per step
 
 
 class Admission:

@@ -5,7 +5,7 @@ message can be dropped (protocol/admission.py) and verifies the signature over
 the raw bytes. Every signed type (docs/security.md) starts with a std_msgs/Header
 and ends with ``uint8[] signature``:
 
-  SharedEstimate, PlannedInputs, ControlCommand, Observation:
+  SharedEstimate (an estimate or a record), PlannedInputs, ControlCommand, Observation:
       Header header; uint32 <UAV id>; uint64 step; ...; uint8[] signature
   MissionState (the world's, sender 0):
       Header header; uint8 state; string status; string mission_id; string mode;
@@ -89,7 +89,7 @@ def _mission(c):
     return WORLD_ID, c.uint(8)
 
 
-_LAYOUTS = {"estimate": _uav_and_step, "plan": _uav_and_step, "control": _uav_and_step,
+_LAYOUTS = {"estimate": _uav_and_step, "record": _uav_and_step, "plan": _uav_and_step, "control": _uav_and_step,
             "observation": _uav_and_step, "mission": _mission}
 
 

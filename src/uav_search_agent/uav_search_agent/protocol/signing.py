@@ -1,7 +1,8 @@
 """Application-level authenticity of the fleet's messages: Ed25519 signatures.
 
 DDS Security (SROS2) is not available with the Fast DDS wheels we install, so
-every estimate, plan and control is signed by the UAV that made it and every
+every estimate, plan, control and record (a UAV's own clears, with
+estimator.byzantine_tolerance >= 1) is signed by the UAV that made it and every
 observation by the world (sender id 0); receivers verify before use
 (docs/security.md). The crypto is the ``cryptography`` package's Ed25519;
 this module only fixes what is signed and where the keys live.
@@ -28,7 +29,7 @@ from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
 TAG = b"uav-search/v1"
-KINDS = ("estimate", "plan", "control", "observation", "mission")   # the kinds the fleet signs
+KINDS = ("estimate", "plan", "control", "observation", "mission", "record")   # the kinds the fleet signs
 WORLD_ID = 0
 SIGNATURE_BYTES = 64
 MAX_ID = 2**32 - 1          # sender ids are encoded as 4-byte unsigned ints
