@@ -37,5 +37,6 @@ setup(
         "keys = uav_search_tools.keys:main",
         "area = uav_search_tools.area:main",
         "flood = uav_search_tools.flood:main",
+        "attack = uav_search_tools.attack:main",
     ]},
 )

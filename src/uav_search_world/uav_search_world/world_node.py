@@ -2,6 +2,8 @@
 and out of the ROS-free WorldMission (mission.py). Topics: docs/messages.md.
   pub /uav<i>/observation, /uav<i>/inbox/{estimate,plan}   to UAV i only, in range
   sub /uav<i>/control, /uav<i>/outbox/{estimate,plan}
+  with estimator.byzantine_tolerance >= 1 also sub /uav<i>/outbox/clears, pub /uav<i>/inbox/clears: the
+      records, relayed to the author's connected component (relay.py)
   pub /world/mission (latched), /world/metrics (latched, whole mission), /world/communication_graph,
       /world/ground_truth, /clock, /world/markers (RViz, while subscribed)
 """
@@ -38,6 +40,8 @@ from .world_setup import load
 
 INTERRUPT_WAIT = 2.0        # s: the metrics' wait on a signal, within the launcher's grace
 TOPICS = (("control", ControlCommand), ("outbox/estimate", SharedEstimate), ("outbox/plan", PlannedInputs))
+RECORD_TOPIC = ("outbox/clears", SharedEstimate)     # with estimator.byzantine_tolerance >= 1
+INBOX = {"estimate": "inbox/estimate", "plan": "inbox/plan", "record": "inbox/clears"}   # relayed kind -> topic
 
 
 class WorldNode(Node):
@@ -53,10 +57,14 @@ class WorldNode(Node):
             self.scenario, self.period, self.model.estimator, len(ConeGeometry().cones), self.bounds))
         self.core = WorldMission(s, metrics, self, read_mission_id(self.p.keystore))
         self.done, self.exit_code = False, 0
+        records = self.model.estimator.byzantine_tolerance >= 1     # f = 0: no record topic at all
+        self.topics = TOPICS + ((RECORD_TOPIC,) if records else ())
+        outputs = (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs))
         self.pub = {(i, t): self.create_publisher(c, f"/uav{i}/{t}", STEP) for i in self.ids for t, c in
-                    (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs))}
+                    outputs + ((("inbox/clears", SharedEstimate),) if records else ())}
+        calls = (self.on_control, self.on_estimate, self.on_plan, self.on_record)
         for i in self.ids:                # raw: the relay forwards the serialized bytes, converted for no receiver
-            for (t, c), call in zip(TOPICS, (self.on_control, self.on_estimate, self.on_plan)):
+            for (t, c), call in zip(self.topics, calls):
                 self.create_subscription(c, f"/uav{i}/{t}", lambda raw, i=i, call=call: call(i, raw), STEP, raw=True)
         self.pub_mission = self.create_publisher(MissionState, "/world/mission", latched())
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", latched(max(1, self.core.steps)))
@@ -89,7 +97,7 @@ class WorldNode(Node):
         if extra and any(p.get_subscription_count() < extra for p in monitors):
             return False
         return all(p.get_subscription_count() >= 1 + extra for p in self.pub.values()) and all(
-            self.count_publishers(f"/uav{i}/{t}") >= 1 for i in self.ids for t, _ in TOPICS)
+            self.count_publishers(f"/uav{i}/{t}") >= 1 for i in self.ids for t, _ in self.topics)
 
     def step_began(self, s):
         stamp = sim_time(s.step, self.period)
@@ -107,7 +115,7 @@ class WorldNode(Node):
 
     def relay(self, copies):
         for r, (kind, raw) in copies:
-            self.pub[(r, f"inbox/{kind}")].publish(raw)
+            self.pub[(r, INBOX[kind])].publish(raw)
 
     def publish_metrics(self, rec):
         self.pub_metrics.publish(metrics_msg(rec, sim_time(rec["step"], self.period)))
@@ -120,7 +128,7 @@ class WorldNode(Node):
     # --- incoming: size, head, WorldMission's checks, admission, signature (by UAV i's key), bounds --------
     def _accepted(self, raw, cls, kind, i, decode=None):
         """(its head, its decoded content) of UAV i's message, or None: rejected, for its reason.
-        Nothing is deserialized before the signature is verified; an estimate never is (the relay carries bytes)."""
+        Nothing is deserialized before the signature is verified; an estimate or record never is (relayed as bytes)."""
         try:
             head = self.inbound.read(raw, kind)
         except MessageError as exc:
@@ -147,6 +155,11 @@ class WorldNode(Node):
         t_received = time.monotonic()
         if got := self._accepted(raw, SharedEstimate, "estimate", i):
             self.core.estimate(i, got[0].step, raw, t_received)
+
+    def on_record(self, i, raw):
+        t_received = time.monotonic()
+        if self._accepted(raw, SharedEstimate, "record", i):
+            self.core.record(i, raw, t_received)
 
     def on_plan(self, i, raw):
         t_received = time.monotonic()

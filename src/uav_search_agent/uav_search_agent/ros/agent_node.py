@@ -10,6 +10,7 @@ and only the newest one waiting: an agent that is behind (restarted, or on a
 busy machine) joins at the world's current step instead of working off a backlog.
   pub outbox/estimate, outbox/plan, control    this UAV's estimate delta, input sequence and first input
   pub estimate_summary, markers                 what it knows, readable (only while subscribed)
+  with estimator.byzantine_tolerance >= 1: pub outbox/clears (its own-only record), sub inbox/clears (others')
 Every message is signed by its author and every incoming one is checked first:
 size, signature (docs/security.md), then every field against its bound
 (message_bounds); a rejected one is counted, logged without flooding, and changes
@@ -58,11 +59,13 @@ class AgentNode(Node):
         self.signer, self.verifier = load_signer(p.keystore, p.uav_id), load_verifier(p.keystore)
         self.inbound = Inbound(self.verifier, self.bounds)
         self.agent = Agent(p.uav_id, params, fleet=list(p.fleet), bounds=self.bounds)
+        records = params.estimator.byzantine_tolerance >= 1      # f = 0: no record topic at all
         self.agent_step = AgentStep(self.agent, p.fleet, self.publish_estimate, self.publish_plan, p.wait_timeout,
-                                    time.monotonic, self.get_logger().warning)
+                                    time.monotonic, self.get_logger().warning,
+                                    share_record=self.publish_record if records else None)
         self.limits = Limits(self.bounds, params.dynamics, params.seeker, params.estimator.region)
         self.model, self.readable = uav_model(params), ReadableEstimate(self.agent.estimator)
-        self.encoder = SetEncoder()
+        self.encoder, self.record_encoder = SetEncoder(), SetEncoder()
         self.rejections = RejectionLog(self.get_logger().warning)
         self.mission = self.held_observation = None     # the world's MissionState, once verified and checked
         self.done, self.exit_code = False, 0
@@ -75,6 +78,9 @@ class AgentNode(Node):
             self.create_publisher(cls, prefix + topic, STEP) for cls, topic in (
                 (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"), (ControlCommand, "control"),
                 (EstimateSummary, "estimate_summary"), (MarkerArray, "markers")))
+        self.pub_record = self.create_publisher(SharedEstimate, prefix + "outbox/clears", STEP) if records else None
+        if records:
+            self.create_subscription(SharedEstimate, prefix + "inbox/clears", self.on_record, STEP, raw=True)
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
                                     (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
                                     (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
@@ -138,7 +144,7 @@ class AgentNode(Node):
         """True once the world, and the ``extra_subscribers`` (a recorder), subscribe
         to all three outputs: nothing published is lost."""
         return all(p.get_subscription_count() >= 1 + self.node_params.extra_subscribers
-                   for p in (self.pub_estimate, self.pub_plan, self.pub_control))
+                   for p in (self.pub_estimate, self.pub_plan, self.pub_control, self.pub_record) if p is not None)
 
     def on_observation(self, raw):
         msg = raw if isinstance(raw, Observation) else self._verified(
@@ -164,6 +170,11 @@ class AgentNode(Node):
     def on_estimate(self, raw):
         self._from_neighbour(raw, SharedEstimate, "estimate", lambda m: m.sender_id, self.agent.stream.decode,
                              self.agent_step.receive_estimate)
+
+    def on_record(self, raw):
+        """Another UAV's record (its own clears), forwarded unchanged: same checks as an estimate."""
+        self._from_neighbour(raw, SharedEstimate, "record", lambda m: m.sender_id, self.agent.record_stream.decode,
+                             self.agent_step.receive_record)
 
     def on_plan(self, raw):
         self._from_neighbour(raw, PlannedInputs, "plan", lambda m: m.uav_id, lambda m: plan_from_msg(m, self.limits),
@@ -224,6 +235,10 @@ class AgentNode(Node):
     def publish_estimate(self, step, delta):
         msg = estimate_msg(self.uav_id, step, delta, self.stamp, self.encoder)
         self._publish_signed(self.pub_estimate, msg, "estimate", step)
+
+    def publish_record(self, step, delta):
+        msg = estimate_msg(self.uav_id, step, delta, self.stamp, self.record_encoder)
+        self._publish_signed(self.pub_record, msg, "record", step)
 
     def publish_plan(self, step, state, inputs):
         plan = plan_msg(self.uav_id, step, state, inputs, self.stamp, self.agent.claims())
