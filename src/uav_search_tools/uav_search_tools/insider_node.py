@@ -10,29 +10,36 @@ the world's mission is FINISHED (RECORDS 1: the mission has records, estimator.b
             without its targets, each plan's start state moved MITM_SHIFT m, onto /uavLIAR/outbox/*
   far-plan  plans whose start state is FAR_PLAN m from LIAR's observed pose, on /uavLIAR/outbox/plan
 """
+import json
 import math
 import sys
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from uav_search_agent.estimation.estimate_delta import DIGEST_BYTES
+from uav_search_agent.estimation.estimate_delta import EstimateDelta, PieceDigests
+from uav_search_agent.estimation.stream import estimator_of_model
+from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.seeker import ConeGeometry
+from uav_search_agent.model.tiles import Tiling
 from uav_search_agent.protocol.signing import load_signer
+from uav_search_agent.ros.estimate_messages import estimate_msg
 from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.ros.signing import signed_bytes_of
-from uav_search_msgs.msg import MissionState, Observation, PlannedInputs, PolygonSet, SharedEstimate
+from uav_search_msgs.msg import MissionState, Observation, PlannedInputs, SharedEstimate
 
 ATTACKS = ("direct", "relay", "mitm", "far-plan")
 MITM_SHIFT, FAR_PLAN = 50.0, 200.0          # m
 REMAPPED = {"outbox/estimate": "mitm/estimate", "outbox/plan": "mitm/plan", "outbox/clears": "mitm/clears"}
 
 
-def all_explored(liar, step):
-    """The forgery of issue 18: no targets, every cone's unexplored set empty, a full estimate."""
-    empty = [PolygonSet(bounds=[0.0] * 4) for _ in ConeGeometry().cones]
-    return SharedEstimate(sender_id=liar, step=step, full=True, base_step=step, unexplored_sets=empty,
-                          state_digest=[0] * DIGEST_BYTES)
+def all_explored(liar, step, shape):
+    """The forgery of issue 18: a full estimate of no targets and every piece of the (cones, tiles)
+    ``shape`` empty, with the digest of that state (so that every receiver, the monitor too, takes it whole)."""
+    pieces = np.full(shape, EMPTY, dtype=object)
+    delta = EstimateDelta(step, {}, None, np.arange(pieces.size), pieces.ravel(), PieceDigests().state(pieces), shape)
+    return estimate_msg(liar, step, delta)
 
 
 def moved(start, distance, region):
@@ -49,7 +56,7 @@ class Insider:
     def __init__(self, node, attack, signer, victim, records):
         self.node, self.attack, self.signer, self.liar = node, attack, signer, signer.sender_id
         self.records = records
-        self.victim, self.region, self.finished, self.horizon = victim, None, False, None
+        self.victim, self.region, self.shape, self.finished, self.horizon = victim, None, None, False, None
         self.pubs = {}
         for topic, cls in self.topics():       # at once: the world starts once each outbox has a publisher
             self.pubs[topic] = node.create_publisher(cls, topic, STEP)
@@ -77,16 +84,20 @@ class Insider:
 
     def on_mission(self, m):
         self.region, self.finished = list(m.region), m.state == MissionState.FINISHED
+        estimator = estimator_of_model(json.loads(m.uav_model))
+        self.shape = (len(ConeGeometry().cones), len(Tiling(estimator.region, estimator.tile_size)))
 
     def on_observation(self, obs):
         k = int(obs.step)
         if self.attack == "far-plan":
             return self.far_plan(obs)
+        if self.shape is None:
+            return
         inbox = f"/uav{self.victim}/inbox" if self.attack == "direct" else f"/uav{self.liar}/outbox"
         for step in ((k, k + 1) if self.attack == "direct" else (k,)):   # the world takes only its current step
-            self.publish(f"{inbox}/estimate", all_explored(self.liar, step), "estimate")
+            self.publish(f"{inbox}/estimate", all_explored(self.liar, step, self.shape), "estimate")
             if self.records:
-                self.publish(f"{inbox}/clears", all_explored(self.liar, step), "record")
+                self.publish(f"{inbox}/clears", all_explored(self.liar, step, self.shape), "record")
 
     def on_plan(self, plan):
         if self.horizon is None and plan.uav_id == self.liar:
