@@ -91,12 +91,13 @@ class WorldNode(Node):
     # --- the port of WorldMission -------------------------------------------------------
     def agents_ready(self):
         """Every agent on the graph, and every subscriber expected on every topic
-        (``extra_subscribers``: e.g. 1 for a recorder, which must miss nothing)."""
+        (``extra_subscribers``: e.g. 1 for a recorder, which must miss nothing; it does not record the records)."""
         extra = self.p.extra_subscribers
         monitors = (self.pub_graph, self.pub_truth, self.pub_metrics, self.pub_clock)
         if extra and any(p.get_subscription_count() < extra for p in monitors):
             return False
-        return all(p.get_subscription_count() >= 1 + extra for p in self.pub.values()) and all(
+        return all(p.get_subscription_count() >= 1 + (0 if t == INBOX["record"] else extra)
+                   for (_, t), p in self.pub.items()) and all(
             self.count_publishers(f"/uav{i}/{t}") >= 1 for i in self.ids for t, _ in self.topics)
 
     def step_began(self, s):

@@ -78,8 +78,9 @@ class AgentNode(Node):
             self.create_publisher(cls, prefix + topic, STEP) for cls, topic in (
                 (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"), (ControlCommand, "control"),
                 (EstimateSummary, "estimate_summary"), (MarkerArray, "markers")))
-        self.pub_record = self.create_publisher(SharedEstimate, prefix + "outbox/clears", STEP) if records else None
+        self.pub_record = None
         if records:
+            self.pub_record = self.create_publisher(SharedEstimate, prefix + "outbox/clears", STEP)
             self.create_subscription(SharedEstimate, prefix + "inbox/clears", self.on_record, STEP, raw=True)
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
                                     (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
@@ -142,9 +143,10 @@ class AgentNode(Node):
 
     def outputs_matched(self):
         """True once the world, and the ``extra_subscribers`` (a recorder), subscribe
-        to all three outputs: nothing published is lost."""
-        return all(p.get_subscription_count() >= 1 + self.node_params.extra_subscribers
-                   for p in (self.pub_estimate, self.pub_plan, self.pub_control, self.pub_record) if p is not None)
+        to all three outputs, and the world to the records (which a recording leaves out): nothing published is lost."""
+        extra = self.node_params.extra_subscribers
+        return all(p.get_subscription_count() >= 1 + extra for p in (self.pub_estimate, self.pub_plan, self.pub_control)
+                   ) and (self.pub_record is None or self.pub_record.get_subscription_count() >= 1)
 
     def on_observation(self, raw):
         msg = raw if isinstance(raw, Observation) else self._verified(
