@@ -64,7 +64,6 @@ class Insider:
         if attack in ("direct", "relay", "far-plan"):
             node.create_subscription(Observation, f"/uav{self.liar}/observation", self.on_observation, STEP)
         if attack == "far-plan":
-            node.create_subscription(PlannedInputs, f"/uav{self.liar}/mitm/plan", self.on_plan, STEP)
             node.create_subscription(PlannedInputs, f"/uav{self.liar}/outbox/plan", self.on_plan, STEP)
         if attack == "mitm":
             for topic, cls in (("estimate", SharedEstimate), ("plan", PlannedInputs), ("clears", SharedEstimate)):
