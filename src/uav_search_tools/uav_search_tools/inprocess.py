@@ -29,8 +29,8 @@ def main(argv=None):
     ap.add_argument("--stop-when-certified", action="store_true",
                     help="end the mission once every UAV's phi(Xbar_i) <= 0.1%% of the region")
     add_fault_arguments(ap)
-    add_liar_argument(ap)
     add_byzantine_argument(ap)
+    add_liar_argument(ap)
     ap.add_argument("--scenario-file", default="")
     ap.add_argument("--out", default=None, help="output directory (default results/inprocess-seed<seed>)")
     ap.add_argument("--record-sets", action="store_true", help="also write every UAV's sets per step (sets.jsonl)")
