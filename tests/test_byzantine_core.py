@@ -17,7 +17,8 @@ from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.tiles import TiledSets
 from uav_search_agent.model.uav_model import EstimatorParams
-from uav_search_tools.runner import Mission, MissionParams, components, with_byzantine_tolerance
+from uav_search_tools.runner import Mission, MissionParams, with_byzantine_tolerance
+from uav_search_world.relay import component, connected
 from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.scenario import ScenarioParams, generate
 from uav_search_world.truth import invariant_violations
@@ -138,8 +139,9 @@ def test_the_step_shares_records_and_fuses_them_when_it_fuses_never_waiting_for_
 
 
 def test_records_reach_the_connected_component():
-    comp = components({1: {2}, 2: {1, 3}, 3: {2}, 4: set()})
-    assert comp[1] == {1, 2, 3} and comp[3] == {1, 2, 3} and comp[4] == {4}
+    graph = {1: {2}, 2: {1, 3}, 3: {2}, 4: set()}
+    assert connected(graph, 1) == [2, 3] and connected(graph, 3) == [1, 2] and connected(graph, 4) == []
+    assert component([(1, 2, 10.0), (2, 3, 10.0)], 1) == [2, 3] and component([(1, 2, 10.0)], 4) == []
 
 
 def small_world(seed, uavs=3):

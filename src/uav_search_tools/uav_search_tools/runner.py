@@ -43,6 +43,7 @@ from uav_search_agent.planning.raster import TemplateLibrary
 from uav_search_agent.agent_step import AgentStep
 from uav_search_agent.evidence import gather
 from uav_search_world.link_faults import FaultyLinks, LinkFaultParams
+from uav_search_world.relay import connected
 from uav_search_world.results import ResultsWriter, outcome, sets_row
 from uav_search_world.scenario import Scenario, ScenarioParams, generate
 from uav_search_world.truth import certify_threshold, step_metrics, summarize
@@ -105,7 +106,7 @@ class Mission:
         each once what the links delivered to it is in (AgentStep.expire)."""
         w, k = self.world, self.world.step_index
         self.last_neighbours = neighbours = w.neighbours()     # in range at step k (tests)
-        self.last_components = components(neighbours)
+        self.last_components = {i: connected(neighbours, i) for i in neighbours}   # multi-hop (records)
         self.inputs = {}
         running = self.running(k)
         for i in running:
@@ -138,7 +139,7 @@ class Mission:
     def _share_record(self, i, step, delta):
         """UAV i's record delta, to every other UAV of its connected component (forwarded unchanged)."""
         self.record_bytes.append(self.agents[i].record_sender.last_bytes)
-        self.record_links.submit(step, i, sorted(self.last_components[i] - {i}), delta, "record")
+        self.record_links.submit(step, i, self.last_components[i], delta, "record")
 
     def _planned(self, i, step, state, inputs):
         """UAV i's plan and claims, to its neighbours in range (eq. 24; tasks.py); its first input, to the world."""
@@ -162,22 +163,6 @@ class Mission:
     def sets_record(self, k):
         """Every UAV's sets after step k (after fusion), for figures and the independent checker."""
         return sets_row(k, {i: a.estimator for i, a in self.agents.items()})
-
-
-def components(neighbours):
-    """{uav: the set of UAVs of its connected component} of the graph {uav: neighbours}."""
-    out = {}
-    for start in sorted(neighbours):
-        if start in out:
-            continue
-        seen, todo = {start}, [start]
-        while todo:
-            for n in neighbours[todo.pop()]:
-                if n not in seen:
-                    seen.add(n)
-                    todo.append(n)
-        out.update(dict.fromkeys(seen, seen))
-    return out
 
 
 def run(scenario, params=MissionParams(), out_dir=None, record_sets=False, progress=None, sets_steps=None,

@@ -43,6 +43,11 @@ def component(links, i):
     for a, b, _ in links:
         adjacent.setdefault(a, []).append(b)
         adjacent.setdefault(b, []).append(a)
+    return connected(adjacent, i)
+
+
+def connected(adjacent, i):
+    """The UAVs connected to UAV i (multi-hop) in the graph {uav: neighbours}, i left out, ascending."""
     seen, todo = {i}, [i]
     while todo:
         for n in adjacent.get(todo.pop(), ()):
