@@ -21,7 +21,6 @@ from uav_search_agent.ros.codec import MessageError
 from uav_search_agent.ros.main import run
 from uav_search_agent.ros.messages import Limits, control_from_msg, plan_from_msg
 from uav_search_agent.ros.params import declare_all
-from uav_search_agent.ros.intake import Intake
 from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.protocol.inbound import Inbound
 from uav_search_agent.ros.signing import deserialized, signed_bytes_of
@@ -56,11 +55,9 @@ class WorldNode(Node):
         self.done, self.exit_code = False, 0
         self.pub = {(i, t): self.create_publisher(c, f"/uav{i}/{t}", STEP) for i in self.ids for t, c in
                     (("observation", Observation), ("inbox/estimate", SharedEstimate), ("inbox/plan", PlannedInputs))}
-        self.intake = Intake(self)        # raw: the relay forwards the serialized bytes, converted for no receiver
-        for i in self.ids:
+        for i in self.ids:                # raw: the relay forwards the serialized bytes, converted for no receiver
             for (t, c), call in zip(TOPICS, (self.on_control, self.on_estimate, self.on_plan)):
-                self.intake.subscribe(c, f"/uav{i}/{t}", lambda raw, i=i, call=call: call(i, raw), STEP)
-        self.intake.start()
+                self.create_subscription(c, f"/uav{i}/{t}", lambda raw, i=i, call=call: call(i, raw), STEP, raw=True)
         self.pub_mission = self.create_publisher(MissionState, "/world/mission", latched())
         self.pub_metrics = self.create_publisher(MissionMetrics, "/world/metrics", latched(max(1, self.core.steps)))
         self.pub_graph, self.pub_truth, self.pub_clock, self.pub_markers = (self.create_publisher(c, t, STEP) for c, t in (
@@ -163,10 +160,6 @@ class WorldNode(Node):
         deadline = time.monotonic() + timeout
         for pub in self.publishers:
             pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
-
-    def destroy_node(self):
-        self.intake.close()
-        super().destroy_node()
 
     def interrupted(self):
         """A signal stopped the node: write what was measured, marked interrupted."""

@@ -43,7 +43,6 @@ from uav_search_agent.ros.estimate_messages import estimate_msg, estimate_summar
 from uav_search_agent.ros.messages import (Limits, control_msg, detections_from_msg, plan_from_msg, plan_msg,
                                            state_from_msg, step_of)
 from uav_search_agent.ros.params import declare_all
-from uav_search_agent.ros.intake import Intake
 from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.protocol.inbound import Inbound
 from uav_search_agent.ros.signing import deserialized, signed_bytes_of
@@ -76,13 +75,11 @@ class AgentNode(Node):
             self.create_publisher(cls, prefix + topic, STEP) for cls, topic in (
                 (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"), (ControlCommand, "control"),
                 (EstimateSummary, "estimate_summary"), (MarkerArray, "markers")))
-        self.intake = Intake(self)                  # untrusted: taken in batches, off the executor's events
         for cls, topic, cb, qos in ((Observation, prefix + "observation", self.on_observation, STEP),
                                     (SharedEstimate, prefix + "inbox/estimate", self.on_estimate, STEP),
                                     (PlannedInputs, prefix + "inbox/plan", self.on_plan, STEP),
                                     (MissionState, "/world/mission", self.on_mission, latched())):
-            self.intake.subscribe(cls, topic, cb, qos)
-        self.intake.start()
+            self.create_subscription(cls, topic, cb, qos, raw=True)
         self.create_timer(0.05, self.check_deadline)
         self.take_held = self.create_timer(1e-4, self.check_deadline)    # fires behind what is queued now
         self.take_held.cancel()
@@ -252,10 +249,6 @@ class AgentNode(Node):
             self.get_logger().error(f"stats not saved: {exc}")
 
     interrupted = before_exit
-
-    def destroy_node(self):
-        self.intake.close()
-        super().destroy_node()
 
 
 def refuse_if(problem):

@@ -20,7 +20,12 @@ is on the graph never meets a half-built executor. It is rclpy's EventsExecutor
 (C++ event queue): a lockstep mission spends about a quarter less CPU than with
 the SingleThreadedExecutor, which rebuilds its wait set in Python on every
 callback. Its Jazzy version cannot hand a callback the message info, so no
-callback asks for it.
+callback asks for it. It spins in ``spin_until_future_complete`` (of a future
+never done, returning every 0.1 s to check ``done`` and the signals), not in
+``spin_once``: that is one Python turn per event, and an event per arriving
+sample, even one KEEP_LAST overwrote before it was taken; under a flood at the
+most one publisher can send it took a sample for 40-50 us, this for 21-23 us
+(docs/security.md, Floods).
 """
 import argparse
 import dataclasses
@@ -33,6 +38,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -91,8 +97,9 @@ def run(factory, package, args=None, stop_mid_callback=False):
             print(f"{package}: bad parameter: {exc}", file=sys.stderr)
             return 2
         executor.add_node(node)
+        never = Future()            # returns every 0.1 s; in between every event is handled in C++
         while not _Stop.requested and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(never, timeout_sec=0.1)
         if _Stop.requested:
             _exit_interrupted(node)
         getattr(node, "before_exit", lambda: None)()
