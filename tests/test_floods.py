@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from test_attacks import UAVS, completed_soundly, undisturbed, unchanged_by_the_attack
+from test_attacks import STEPS, UAVS, completed_soundly, undisturbed, unchanged_by_the_attack
 from test_nodes import Graph, make_scenario
 
 
@@ -113,30 +113,32 @@ def test_rejections_are_counted_without_scanning_the_counts():
 
 # --- a flood of replays on a lockstep mission ---------------------------------------------
 class Replayer:
-    """Captures UAV 1's and UAV 2's genuine signed estimates and, on every capture once it has
-    both, replays ``burst`` times UAV 1's latest onto /uav1/outbox/estimate and, cycling, UAV 2's
-    onto /uav1/inbox/estimate: the flood scales with the mission's steps, not with the wall clock."""
+    """Captures UAV 1's and UAV 2's genuine signed estimates and, every 5 ms, replays
+    UAV 1's latest onto /uav1/outbox/estimate and, cycling, UAV 2's onto /uav1/inbox/estimate;
+    ``flooded``: the steps (of UAV 1's latest) during which it replayed."""
 
-    def __init__(self, g, ctx, burst=10):
+    def __init__(self, g, ctx):
         import rclpy
         from uav_search_agent.ros.qos import STEP
         from uav_search_msgs.msg import SharedEstimate
         self.node = rclpy.create_node("replayer", context=ctx)
         g.ex.add_node(self.node)
-        self.captured, self.burst = {1: [], 2: []}, burst
+        self.captured = {1: [], 2: []}
         for i in (1, 2):
             self.node.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                          lambda raw, i=i: self.capture(i, raw), STEP, raw=True)
+                                          lambda raw, i=i: self.captured[i].append(raw), STEP, raw=True)
         self.outbox = self.node.create_publisher(SharedEstimate, "/uav1/outbox/estimate", STEP)
         self.inbox = self.node.create_publisher(SharedEstimate, "/uav1/inbox/estimate", STEP)
-        self.sent = 0
+        self.sent, self.flooded = 0, set()
+        self.node.create_timer(0.005, self.replay)
 
-    def capture(self, i, raw):
-        self.captured[i].append(raw)
-        for _ in range(self.burst if self.captured[1] and self.captured[2] else 0):
+    def replay(self):
+        from uav_search_agent.protocol.cdr_head import read_head
+        if self.captured[1] and self.captured[2]:
             self.outbox.publish(self.captured[1][-1])
             self.inbox.publish(self.captured[2][self.sent % len(self.captured[2])])
             self.sent += 2
+            self.flooded.add(read_head(self.captured[1][-1], "estimate").step)
 
 
 def counting_deserializations(monkeypatch):
@@ -176,7 +178,8 @@ def test_replayed_genuine_estimates_are_dropped_before_decoding_and_change_nothi
         assert estimates(counts) == base_counts                  # not one replay deserialized,
         assert ("world_node", "estimate") not in counts         # and the world relays bytes, decoding none
         world, uav1 = g.world.inbound.admission.dropped, g.agents[1].inbound.admission.dropped
-        assert r.sent >= 2 * r.burst * (len(r.captured[1]) - 1) >= 100 and world["old"] > 0 and uav1["duplicate"] + uav1["outside"] > 0
+        assert len(r.flooded) >= STEPS // 2               # replays through the mission (not a count of the wall clock)
+        assert world["old"] > 0 and uav1["duplicate"] + uav1["outside"] > 0
         assert world["old"] + uav1["duplicate"] + uav1["outside"] <= r.sent
     finally:
         g.close()
