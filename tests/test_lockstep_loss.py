@@ -186,12 +186,14 @@ def test_a_stalled_agents_long_step_does_not_make_the_others_leave(tmp_path, key
             time.sleep(0.1)
         agents[1].send_signal(signal.SIGSTOP)
         t_stopped, stalled_at = time.monotonic(), steps_measured()
-        deadline = t_stopped + 60
-        while steps_measured() < stalled_at + 4:                 # past the 8 s step: UAV 2 lost-link
+        deadline, after = t_stopped + 60, None
+        # the metrics may lag the world by a few steps: wait out the 8 s step, then for 2 steps measured after it
+        while after is None or steps_measured() < after + 2:
             assert time.monotonic() < deadline
             assert agents[0].poll() is None and world.poll() is None
+            if after is None and time.monotonic() - t_stopped > 8.5:
+                after = max(steps_measured(), stalled_at + 1)
             time.sleep(0.1)
-        assert time.monotonic() - t_stopped > 8.0                 # the long step happened
     finally:
         agents[1].send_signal(signal.SIGCONT)
         world.send_signal(signal.SIGINT)
