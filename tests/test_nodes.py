@@ -372,7 +372,7 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
     its neighbour, plans after wait_timeout at step 0 and 1 and then no longer waits."""
     import rclpy
     from uav_search_agent.ros.qos import STEP
-    from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, SharedEstimate
+    from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, RelayNotice, SharedEstimate
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 100.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)
     g = Graph(ros_context, keystore, path, [1], duration=3.0, fleet_ids=[1, 2], agent_overrides=[("wait_timeout", 0.3)],
@@ -381,6 +381,7 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
     pubs = [hung.create_publisher(t, f"/uav2/{n}", STEP) for t, n in
             ((ControlCommand, "control"), (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"))]
     hung.create_subscription(Observation, "/uav2/observation", lambda m: None, STEP)
+    hung.create_subscription(RelayNotice, "/uav2/relay_notice", lambda m: None, STEP)
     for n in ("inbox/estimate", "inbox/plan"):
         hung.create_subscription(SharedEstimate if "estimate" in n else PlannedInputs, f"/uav2/{n}", lambda m: None, STEP)
     g.ex.add_node(hung)
