@@ -256,3 +256,16 @@ def test_inprocess_refuses_an_f_out_of_range(capsys):
     with pytest.raises(SystemExit) as e:
         inprocess.main(["--byzantine-tolerance", "4", "--duration", "1", "--out", "/nonexistent/never"])
     assert e.value.code == 2 and "estimator.byzantine_tolerance must be an integer in" in capsys.readouterr().err
+
+
+def test_three_uavs_certify_a_small_region_with_f1():
+    """With f = 1 a UAV releases a lane with no value left in its own planning sets
+    (tasks.py, rule 1): the others fly it too, so each lane is seen by f + 1 = 2 UAVs."""
+    from uav_search_tools.runner import run
+    sc = generate(5, ScenarioParams(region=(0.0, 0.0, 150.0, 150.0), uav_start_region=(0.0, 0.0, 150.0, 150.0),
+                                    obstacle_count=2, target_count=3, uav_count=3))
+    records, summary, m = run(sc, with_byzantine_tolerance(MissionParams(duration=400.0, planner="cover",
+                                                                         stop_when_certified=True), 1))
+    assert summary["time_to_certify"] is not None and summary["invariant_violations"] == 0
+    assert records[-1]["certified"] and summary["targets_detected"] == 3
+    assert all(a.planner.release_spent for a in m.agents.values())

@@ -26,5 +26,6 @@ def make_planner(name, params, geometry, unexplored, index=0, count=1, library=N
     if name == "cover":
         return CoverPlanner(geometry.cones, params.seeker, params.dynamics, unexplored, geometry, params.cover,
                             params.tracking, index, count, library, fleet,
-                            search_area(params.estimator) if params.estimator.search_area else None)
+                            search_area(params.estimator) if params.estimator.search_area else None,
+                            params.estimator.byzantine_tolerance)
     raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")

@@ -147,9 +147,12 @@ class CoverPlanner(Planner):
     every ``recheck_steps`` steps while approaching, and when flown or empty."""
 
     def __init__(self, cones, seeker, dynamics, unexplored, geometry, params=CoverParams(),
-                 tracking=TrackingParams(), index=0, count=1, library=None, fleet=None, area=None):
+                 tracking=TrackingParams(), index=0, count=1, library=None, fleet=None, area=None,
+                 byzantine_tolerance=0):
         """fleet: the sorted UAV ids (fleet[index] is this UAV's; default 0..count-1);
-        area: X_T (model/area.py) when it is not the region box, else None."""
+        area: X_T (model/area.py) when it is not the region box, else None;
+        byzantine_tolerance: f (``unexplored`` then are the planning sets, corroboration.py,
+        and a lane with no value left in them is released: tasks.py, rule 1)."""
         self.params, self.tracking = params.validate(), tracking.validate()
         self.seeker, self.dynamics, self.geometry = seeker, dynamics, geometry
         self.region, self.index, self.count, self.area = unexplored.tiling.region, index, count, area
@@ -159,6 +162,7 @@ class CoverPlanner(Planner):
         self.follower, self.goal, self.pass_index, self.steps = None, None, 0, 0      # goal: the Pass flown
         self.queue, self._queue_end, self.flown = [], None, set()
         self.fleet = tuple(fleet) if fleet is not None else tuple(range(count))
+        self.release_spent = byzantine_tolerance > 0
         self.book = TaskBook(self.fleet[index], math.ceil(params.claim_lease / dynamics.period - 1e-9),
                              math.ceil(params.claim_timeout / dynamics.period - 1e-9))
 
@@ -215,7 +219,7 @@ class CoverPlanner(Planner):
         self.book.allocate({n for n, v in enumerate(value) if v > 0},
                            lambda n: value[n] > 0 and (tasks[n].heading, tasks[n].row) not in self.flown,
                            lambda n: shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length,
-                           None if self.goal is None else self.goal.task)
+                           None if self.goal is None else self.goal.task, self.release_spent)
 
     def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
         """The inputs of the next ``plan_steps`` steps along the current pass (the
@@ -266,8 +270,9 @@ class CoverPlanner(Planner):
             if self.follower.index >= self.pass_index:      # on the pass: fly it to its end
                 return
             k, row, task = self.goal.heading, self.goal.row, self.goal.task
-            if task is None or task in self.book.mine:
-                if (k, row) in self.flown or passes[k][0][row] * 2 >= self.goal.value > 0:
+            if task is None or task in self.book.mine or self.release_spent:    # f >= 1: the mop-up, loiter too
+                if (k, row) in self.flown or passes[k][0][row] * 2 >= self.goal.value > 0 or \
+                        self.release_spent and not self.goal.value:
                     return
         best = self._best(pose, passes, state.z)
         if best is None:
@@ -419,8 +424,8 @@ class CoverPlanner(Planner):
                 c = self._rate(pose, t.heading, t.row, t.lateral, int(value[t.row]), int(u0[t.row]),
                                int(u1[t.row]), t.ends, n)
                 (mine if own_lane else found).append(c)
-        if not mine and held and self.params.refly_share and all((tasks[n].heading, tasks[n].row) in self.flown
-                                                                 for n in held):
+        if not mine and held and self.params.refly_share and not self.release_spent and all(
+                (tasks[n].heading, tasks[n].row) in self.flown for n in held):
             self.flown.clear()
             return self._best(pose, passes, altitude)
         if mine:
@@ -433,7 +438,17 @@ class CoverPlanner(Planner):
                 value, u0, u1 = passes[k]
                 found.extend(self._rate(pose, k, row, lat, int(value[row]), int(u0[row]), int(u1[row]))
                              for row, lat in self._candidates(k, altitude) if value[row] > 0)
-        return self._with_next(found) if found else None
+        if found:
+            return self._with_next(found)
+        return self._loiter(pose, tasks) if self.release_spent else None
+
+    def _loiter(self, pose, tasks):
+        """With f >= 1 and nothing left that its own flying clears: the nearest lane
+        (Dubins), so that it stays where the others fly and their records reach it
+        (the ground it cleared counts once f others' clears cover it too)."""
+        n = min(range(len(tasks)), key=lambda n: (shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length, n))
+        t = tasks[n]
+        return self._rate(pose, t.heading, t.row, t.lateral, 0, 0, 0, t.ends, n)
 
     def _with_next(self, found):
         """The candidate A maximising (v_A + v_B) / (t_A + t_B from A's end), over the

@@ -20,7 +20,12 @@ the sense of Koenig et al., "The power of sequential single-item auctions for
 agent coordination" (AAAI 2006), with the conflict rule of the consensus-based
 bundle algorithm (Choi, Brunet, How 2009): a task claimed by two live UAVs is
 the lower id's. UAV i, knowing the live claims of the others:
-  1. drops the tasks a live lower id also claims;
+  1. drops the tasks a live lower id also claims, and with ``release_spent``
+     (f >= 1: the values are in its planning sets, corroboration.py) its
+     *spent* tasks, flown or without value left (not pending), and never takes
+     them again: flying them again clears little or nothing for itself, while
+     the others, for whom the lane has value until f + 1 UAVs have flown it,
+     take it as free (its residue is the mop-up's, cover.py);
   2. takes its block of the F free tasks (valued, held by no live claim): they
      are dealt one at a time to the live UAV holding the fewest valued tasks
      (ties: the lowest id), and each takes, in id order, a contiguous block of
@@ -63,6 +68,7 @@ class TaskBook:
         self.uav_id, self.lease, self.timeout = uav_id, lease_steps, timeout_steps
         self.mine, self.claims, self.fresh, self.quiet, self.last_step = None, {}, {}, {}, {}
         self.now = 0
+        self.spent = set()          # with release_spent: tasks flown or without value (rule 1)
 
     def prior(self, initial):
         """The prior claims {uav: task ids} (the racetrack shares) of the UAVs not heard yet, as of now."""
@@ -107,9 +113,12 @@ class TaskBook:
         """The Claims this UAV sends: its tasks, and what it knows of the others' latest plans."""
         return Claims(tuple(sorted(self.mine or ())), tuple(sorted(self.fresh.items())))
 
-    def allocate(self, valued, pending, cost, keep=None):
-        """Run ``allocate`` on this book and hold its result."""
-        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep, self.stale())
+    def allocate(self, valued, pending, cost, keep=None, release_spent=False):
+        """Run ``allocate`` on this book and hold its result (``spent``: rule 1)."""
+        if release_spent:
+            self.spent.update(t for t in self.mine if t != keep and not pending(t))
+            valued = valued - self.spent
+        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep, self.stale(), release_spent)
         self.mine = out.mine
         return out
 
@@ -128,7 +137,7 @@ def free_block(free, loads, uav_id):
     return free[start:start + counts[uav_id]]
 
 
-def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None):
+def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, release_spent=False):
     """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
     ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
     left in its sets; ``pending(t)``: its own task t is still to fly; ``cost(t)``:
@@ -136,10 +145,11 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None):
     tasks taken are flown in the shortest Dubins tour, cover.py); ``keep``: the task
     it flies (never released); ``stale``: {uav: task ids} of the others without news
     for the timeout, taken (cheapest first, a fair share) when it has nothing else
-    to fly, or fewer left than them while the live others outnumber the stale (rule 4)."""
+    to fly, or fewer left than them while the live others outnumber the stale (rule 4);
+    ``release_spent``: also drop the tasks held that are not ``valued`` (rule 1)."""
     lower = set().union(*(c for j, c in held.items() if j < uav_id))
-    dropped = [t for t in mine if t in lower]
-    mine = [t for t in mine if t not in lower]
+    dropped = [t for t in mine if t in lower or release_spent and t not in valued]
+    mine = [t for t in mine if t not in dropped]
     claimed = set(mine).union(*held.values())
     stale_tasks = set().union(*(stale or {}).values()) - claimed
     free = sorted(t for t in valued if t not in claimed and t not in stale_tasks)
