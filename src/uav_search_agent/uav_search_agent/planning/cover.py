@@ -446,7 +446,8 @@ class CoverPlanner(Planner):
         """With f >= 1 and nothing left that its own flying clears: the nearest lane
         (Dubins), so that it stays where the others fly and their records reach it
         (the ground it cleared counts once f others' clears cover it too)."""
-        n = min(range(len(tasks)), key=lambda n: (shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length, n))
+        radius = self.tracking.turn_radius
+        n = min(range(len(tasks)), key=lambda n: (shortest(pose, tasks[n].ends[0], radius).length, n))
         t = tasks[n]
         return self._rate(pose, t.heading, t.row, t.lateral, 0, 0, 0, t.ends, n)
 
