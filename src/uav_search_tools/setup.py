@@ -31,6 +31,7 @@ setup(
         "verify = uav_search_tools.verify:main",
         "plot = uav_search_tools.plot:main",
         "montecarlo = uav_search_tools.montecarlo:main",
+        "campaign = uav_search_tools.campaign:main",
         "record = uav_search_tools.recorder_node:main",
         "watch = uav_search_tools.watch_node:main",
         "parameters-doc = uav_search_tools.parameters_doc:main",

@@ -1,5 +1,7 @@
 """``montecarlo``: R seeded runs of the paper's scenario (default 30, as Sec. VI),
-every planner on the same seeds, in parallel over the cores.
+every planner on the same seeds, on Dask distributed (engine.py): a local
+cluster of ``--workers`` processes (default: the cores), or the running cluster
+of ``--scheduler tcp://HOST:PORT`` (docs/montecarlo.md).
 
 Planners: ``--planners`` (default: mpc lawnmower cover); ``--mpc-alpha1 A ...``
 adds the SM-MPC with alpha1 = A in eq. (27) as the variant ``mpc-alpha1-A``
@@ -14,7 +16,8 @@ Results in one directory:
   curves.png/svg              Fig. 5 for every planner; map.png/svg: Fig. 4 of the
                               first planner's first seed at step 191 (as the paper's)
 Resumable: a run is published by renaming its finished directory, so a killed
-Monte Carlo restarted with the same arguments redoes only the missing runs.
+Monte Carlo restarted with the same arguments redoes only the missing runs; a
+worker that dies loses only its run, which the scheduler runs again elsewhere.
 
 UAV faults for every run: ``--lose ID@S`` (its agent stops at S s for good),
 ``--join ID@S`` (its agent starts at S s), as inprocess; ``--stop-when-certified``
@@ -25,21 +28,19 @@ import argparse
 import json
 import math
 import os
-import shutil
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-
 from dataclasses import replace
+from functools import lru_cache
 
 from uav_search_agent.agent import PLANNERS
 
 from uav_search_world.link_faults import LinkFaultParams
 
+from .engine import MissionSpec, add_engine_arguments, cluster, pending, run_all, run_dir
 from .mission_data import read_jsonl
 from .presets import DEFAULT as DEFAULT_PRESET, add_preset_argument, load_preset
-from .progress import hms
-from .runner import MissionParams, add_fault_arguments, preset_mission, preset_scenario, run
+from .progress import RunsProgress
+from .runner import MissionParams, add_fault_arguments, preset_mission
 
 MAP_STEP = 191                                   # the paper's Fig. 4
 ALPHA1 = "mpc-alpha1-"                           # prefix of the alpha1 variants of the SM-MPC
@@ -71,54 +72,17 @@ def label(name):
     return LABELS.get(name, f"SM-MPC, alpha1 = {name[len(ALPHA1):]}" if name.startswith(ALPHA1) else name)
 
 
-def run_dir(out, planner, seed):
-    return os.path.join(out, "runs", planner, f"seed{seed:03d}")
+def spec(planner, seed, duration, preset_name=DEFAULT_PRESET, uavs=None, sets_steps=(), **options):
+    """The engine.MissionSpec of one run: ``uavs`` the fleet size (default the
+    preset's); ``options``: MissionParams fields set on every run (lose, join,
+    stop_when_certified)."""
+    params = replace(mission_params(planner, duration, seed, _preset(preset_name)), **options)
+    return MissionSpec(planner, seed, params, preset_name, uavs, frozenset(sets_steps))
 
 
-def one_run(out, planner, seed, duration, sets_steps, preset_name=DEFAULT_PRESET, uavs=None, **options):
-    """Run one mission into a private directory, then publish it with one rename.
-    ``uavs``: the fleet size (default the preset's); ``options``: MissionParams
-    fields set on every run (lose, join, stop_when_certified)."""
-    final = run_dir(out, planner, seed)
-    tmp = os.path.join(os.path.dirname(final), f".{os.path.basename(final)}.tmp{os.getpid()}")
-    shutil.rmtree(tmp, ignore_errors=True)
-    preset = load_preset(preset_name)
-    params = replace(mission_params(planner, duration, seed, preset), **options)
-    _, summary, _ = run(preset_scenario(preset, seed, uavs), params, tmp, record_sets=bool(sets_steps),
-                        sets_steps=sets_steps)
-    os.replace(tmp, final)
-    return planner, seed, summary["compute_time"]
-
-
-def pending(out, seeds, planners):
-    for planner in planners:
-        os.makedirs(os.path.join(out, "runs", planner), exist_ok=True)
-        for entry in os.listdir(os.path.join(out, "runs", planner)):   # left by a killed run
-            if entry.startswith("."):
-                shutil.rmtree(os.path.join(out, "runs", planner, entry), ignore_errors=True)
-    return [(p, s) for p in planners for s in seeds
-            if not os.path.exists(os.path.join(run_dir(out, p, s), "summary.json"))]
-
-
-class Progress:
-    """One line on stderr: bar, runs done, elapsed, ETA from this session's pace."""
-
-    def __init__(self, total, done, stream=sys.stderr):
-        self.total, self.done, self.stream = total, done, stream
-        self.t0, self.new = time.monotonic(), 0
-
-    def update(self, label=""):
-        self.done += 1
-        self.new += 1
-        elapsed = time.monotonic() - self.t0
-        eta = elapsed / self.new * (self.total - self.done)
-        bar = "#" * round(30 * self.done / self.total)
-        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} runs  elapsed {hms(elapsed)}  "
-                          f"ETA {hms(eta)}  {label:<22}")
-        self.stream.flush()
-
-    def close(self):
-        self.stream.write("\n")
+@lru_cache(maxsize=None)
+def _preset(name):
+    return load_preset(name)
 
 
 def _stats(values):
@@ -201,7 +165,6 @@ def parse_args(argv):
     ap.add_argument("--runs", type=int, default=30, help="number of seeds (paper: 30)")
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel runs (default: the cores)")
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS), help=f"any of {PLANNERS}")
     ap.add_argument("--mpc-alpha1", type=float, nargs="+", default=[], metavar="A",
                     help=f"also run the SM-MPC with alpha1 = A (named {ALPHA1}A)")
@@ -212,13 +175,14 @@ def parse_args(argv):
     ap.add_argument("--uavs", type=int, default=None, help="number of UAVs (default: the preset's)")
     add_fault_arguments(ap)
     add_preset_argument(ap)
+    add_engine_arguments(ap)
     ap.add_argument("--out", default=None, help="results directory (default results/montecarlo, or "
                     "results/montecarlo-<preset> for another preset)")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = os.path.join("results", "montecarlo" + ("" if args.preset == DEFAULT_PRESET else f"-{args.preset}"))
-    if args.runs < 1 or args.jobs < 1 or not args.duration > 0:
-        ap.error("--runs and --jobs must be >= 1 and --duration > 0")
+    if args.runs < 1 or args.workers < 1 or not args.duration > 0:
+        ap.error("--runs and --workers must be >= 1 and --duration > 0")
     bad = [p for p in args.planners if p not in PLANNERS]
     if bad:
         ap.error(f"--planners: unknown {bad}, choose from {PLANNERS}")
@@ -237,21 +201,22 @@ def main(argv=None):
     planners = args.planners
     steps = int(round(args.duration / MissionParams().agent.dynamics.period))
     map_steps = {MAP_STEP if MAP_STEP < steps else steps - 1}
-    todo = pending(args.out, seeds, planners)
-    total = len(seeds) * len(planners)
-    print(f"montecarlo: preset {args.preset}, {total} runs ({len(todo)} to do, {total - len(todo)} done before) with {args.jobs} "
-          f"job(s), results in {args.out}", flush=True)
-    progress = Progress(total, total - len(todo))
-    options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified,
-                   uavs=args.uavs)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(one_run, args.out, p, s, args.duration,
-                               map_steps if (p, s) == (planners[0], seeds[0]) else None, args.preset, **options)
-                   for p, s in todo]
-        for f in as_completed(futures):
-            planner, seed, _ = f.result()
-            progress.update(f"{planner} seed {seed}")
+    options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified)
+    specs = [spec(p, s, args.duration, args.preset, args.uavs, map_steps if (p, s) == (planners[0], seeds[0]) else (),
+                  **options) for p in planners for s in seeds]
+    todo = pending(args.out, specs)
+    where = args.scheduler or f"{args.workers} local worker(s)"
+    print(f"montecarlo: preset {args.preset}, {len(specs)} runs ({len(todo)} to do, {len(specs) - len(todo)} done "
+          f"before) on {where}, results in {args.out}", flush=True)
+    progress = RunsProgress(len(specs), len(specs) - len(todo))
+    with cluster(args.workers, args.scheduler) as client:
+        _, failures = run_all(client, args.out, todo, lambda r: progress.update(r.spec.label))
     progress.close()
+    if failures:
+        for s, error in failures:
+            print(f"montecarlo: {s.label} failed: {error}", file=sys.stderr)
+        print(f"montecarlo: {len(failures)} run(s) failed; rerun the same command to redo them", file=sys.stderr)
+        return 1
     summary = summarize_runs(args.out, seeds, planners)
     with open(os.path.join(args.out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2)

@@ -102,3 +102,24 @@ def human_summary(summary, out_dir=None):
     if out_dir:
         lines.append(f"  results: {out_dir} (summary.json, metrics.jsonl{', figures' if summary.get('figures') else ''})")
     return "\n".join(lines)
+
+
+class RunsProgress:
+    """One line on stderr for a batch of runs: bar, runs done, elapsed, ETA from this session's pace."""
+
+    def __init__(self, total, done, stream=sys.stderr):
+        self.total, self.done, self.stream = total, done, stream
+        self.t0, self.new = time.monotonic(), 0
+
+    def update(self, label=""):
+        self.done += 1
+        self.new += 1
+        elapsed = time.monotonic() - self.t0
+        eta = elapsed / self.new * (self.total - self.done)
+        bar = "#" * round(30 * self.done / self.total)
+        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} runs  elapsed {hms(elapsed)}  "
+                          f"ETA {hms(eta)}  {label:<22}")
+        self.stream.flush()
+
+    def close(self):
+        self.stream.write("\n")
