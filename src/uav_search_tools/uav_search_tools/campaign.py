@@ -26,9 +26,9 @@ from uav_search_agent.agent import PLANNERS
 
 from uav_search_world.link_faults import LinkFaultParams
 
-from .engine import COST, MissionSpec, add_engine_arguments, cluster, cpu_of_this_process, pending, run_all, run_dir
+from .engine import COST, MissionSpec, add_engine_arguments, cpu_of_this_process, run_dir, run_pending
 from .presets import PRESETS, load_preset
-from .progress import RunsProgress, hms
+from .progress import hms
 from .runner import preset_mission
 
 CAMPAIGN_PRESETS = ("paper", "8uav-600m", "16uav-1km")
@@ -135,18 +135,11 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     t0, cpu0 = time.monotonic(), cpu_of_this_process()
     spec_list = specs(args.missions, tuple(dict.fromkeys(args.presets)), args.duration)
-    todo = pending(args.out, spec_list)
-    print(f"campaign: {len(spec_list)} missions in {len(cells(args.presets))} cells ({len(todo)} to do), on "
-          f"{args.scheduler or f'{args.workers} local worker(s)'}, results in {args.out}", flush=True)
-    progress = RunsProgress(len(spec_list), len(spec_list) - len(todo))
-    with cluster(args.workers, args.scheduler) as client:
-        _, failures = run_all(client, args.out, todo, lambda r: progress.update(r.spec.label))
-    progress.close()
-    for s, error in failures:
-        print(f"campaign: {s.label} failed: {error}", file=sys.stderr)
+    ran, failures = run_pending("campaign", args.out, spec_list, args.workers, args.scheduler,
+                                f"{len(cells(args.presets))} cells, ")
     done = [s for s in spec_list if os.path.exists(os.path.join(run_dir(args.out, s.variant, s.seed), COST))]
     text = table(tally(args.out, done)) + (
-        f"\nthis session: {len(todo) - len(failures)} missions in wall {hms(time.monotonic() - t0)}, "
+        f"\nthis session: {ran} missions in wall {hms(time.monotonic() - t0)}, "
         f"CPU {cpu_of_this_process() - cpu0:.0f} s (client and local workers)\n")
     with open(os.path.join(args.out, "summary.md"), "w") as f:
         f.write(text)

@@ -26,11 +26,13 @@ import os
 import resource
 import shutil
 import socket
+import sys
 import tempfile
 import time
 import uuid
 
 from .presets import DEFAULT as DEFAULT_PRESET, load_preset
+from .progress import RunsProgress
 from .runner import MissionParams, preset_scenario, run
 
 COST = "cost.json"          # in each published run: the worker that ran it, its CPU and wall time
@@ -144,6 +146,24 @@ def run_all(client, out, specs, on_done=None):
         if on_done:
             on_done(result)
     return results, failures
+
+
+def run_pending(tool, out, specs, workers=None, scheduler=None, what=""):
+    """What ``montecarlo`` and ``campaign`` share: run the specs not yet published
+    under ``out``, with a progress line and an ETA; says what it does and which runs
+    failed (on stderr). Returns (runs done now, failures)."""
+    todo = pending(out, specs)
+    print(f"{tool}: {what}{len(specs)} runs ({len(todo)} to do, {len(specs) - len(todo)} done before) on "
+          f"{scheduler or f'{workers} local worker(s)'}, results in {out}", flush=True)
+    progress = RunsProgress(len(specs), len(specs) - len(todo))
+    with cluster(workers, scheduler) as client:
+        results, failures = run_all(client, out, todo, lambda r: progress.update(r.spec.label))
+    progress.close()
+    for s, error in failures:
+        print(f"{tool}: {s.label} failed: {error}", file=sys.stderr)
+    if failures:
+        print(f"{tool}: {len(failures)} run(s) failed; rerun the same command to redo them", file=sys.stderr)
+    return len(results), failures
 
 
 def cpu_of_this_process():

@@ -36,10 +36,9 @@ from uav_search_agent.agent import PLANNERS
 
 from uav_search_world.link_faults import LinkFaultParams
 
-from .engine import MissionSpec, add_engine_arguments, cluster, pending, run_all, run_dir
+from .engine import MissionSpec, add_engine_arguments, run_dir, run_pending
 from .mission_data import read_jsonl
 from .presets import DEFAULT as DEFAULT_PRESET, add_preset_argument, load_preset
-from .progress import RunsProgress
 from .runner import MissionParams, add_fault_arguments, preset_mission
 
 MAP_STEP = 191                                   # the paper's Fig. 4
@@ -204,18 +203,9 @@ def main(argv=None):
     options = dict(lose=tuple(args.lose), join=tuple(args.join), stop_when_certified=args.stop_when_certified)
     specs = [spec(p, s, args.duration, args.preset, args.uavs, map_steps if (p, s) == (planners[0], seeds[0]) else (),
                   **options) for p in planners for s in seeds]
-    todo = pending(args.out, specs)
-    where = args.scheduler or f"{args.workers} local worker(s)"
-    print(f"montecarlo: preset {args.preset}, {len(specs)} runs ({len(todo)} to do, {len(specs) - len(todo)} done "
-          f"before) on {where}, results in {args.out}", flush=True)
-    progress = RunsProgress(len(specs), len(specs) - len(todo))
-    with cluster(args.workers, args.scheduler) as client:
-        _, failures = run_all(client, args.out, todo, lambda r: progress.update(r.spec.label))
-    progress.close()
+    _, failures = run_pending("montecarlo", args.out, specs, args.workers, args.scheduler,
+                              f"preset {args.preset}, ")
     if failures:
-        for s, error in failures:
-            print(f"montecarlo: {s.label} failed: {error}", file=sys.stderr)
-        print(f"montecarlo: {len(failures)} run(s) failed; rerun the same command to redo them", file=sys.stderr)
         return 1
     summary = summarize_runs(args.out, seeds, planners)
     with open(os.path.join(args.out, "summary.json"), "w") as f:
