@@ -19,7 +19,7 @@ failed and left unpublished (a rerun with the same arguments does it again).
 Deterministic: a run depends only on its spec (the seed), never on the worker.
 """
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
 import logging
 import os
@@ -36,6 +36,12 @@ from .progress import RunsProgress
 from .runner import MissionParams, preset_scenario, run
 
 COST = "cost.json"          # in each published run: the worker that ran it, its CPU and wall time
+# A local cluster's housekeeping, made rare: the profiler (stack samples every 10 ms), the
+# event-loop tick (20 ms) and the monitors take the GIL from the mission thread (+30% CPU per
+# mission measured, docs/montecarlo.md). The same settings suit a remote cluster's workers.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                       "distributed.admin.system-monitor.interval": "5s",
+                       "distributed.worker.memory.monitor-interval": "1s"}
 RETRIES = 1                 # reruns of a mission that raised (a worker's death is the scheduler's)
 
 
@@ -60,7 +66,7 @@ class RunResult:
     """What a worker sends back: the run's files (name -> bytes) and its cost."""
     spec: MissionSpec
     files: dict
-    cpu_s: float                            # the mission's CPU time on its worker
+    cpu_s: float                            # the mission's CPU time on its worker (its thread's)
     wall_s: float
     worker: str                             # host:pid that ran it
 
@@ -71,7 +77,7 @@ def run_dir(out, variant, seed):
 
 def run_mission(spec):
     """On a worker: run ``spec`` into a private directory, return its files (RunResult)."""
-    cpu0, wall0 = time.process_time(), time.perf_counter()
+    cpu0, wall0 = time.thread_time(), time.perf_counter()
     scenario = preset_scenario(load_preset(spec.preset), spec.seed, spec.uavs)
     with tempfile.TemporaryDirectory(prefix="uavs-run-") as tmp:
         run(scenario, spec.params, tmp, record_sets=bool(spec.sets_steps), sets_steps=spec.sets_steps or None)
@@ -79,7 +85,7 @@ def run_mission(spec):
         for name in sorted(os.listdir(tmp)):
             with open(os.path.join(tmp, name), "rb") as f:
                 files[name] = f.read()
-    return RunResult(spec, files, time.process_time() - cpu0, time.perf_counter() - wall0,
+    return RunResult(spec, files, time.thread_time() - cpu0, time.perf_counter() - wall0,
                      f"{socket.gethostname()}:{os.getpid()}")
 
 
@@ -121,8 +127,10 @@ def cluster(workers=None, scheduler=None):
         with Client(scheduler, timeout="30s") as client:
             yield client
         return
-    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as local, Client(local) as client:
+    import dask
+    with dask.config.set(LOCAL_WORKER_CONFIG), \
+            LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                         dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as local, Client(local) as client:
         yield client
 
 
@@ -142,6 +150,7 @@ def run_all(client, out, specs, on_done=None):
         result = future.result()
         future.release()
         publish(out, result)
+        result = replace(result, files={})        # published: keep only the spec and the cost
         results.append(result)
         if on_done:
             on_done(result)
