@@ -2,7 +2,6 @@
 combination on hand-made sets, the records' path through the agent and its step,
 the invariant on seeded in-process worlds with f = 1, and one author whose records
 hold anything within the bounds never making an honest UAV's sets miss a true target."""
-from dataclasses import replace
 
 import numpy as np
 import pytest

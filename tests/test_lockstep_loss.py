@@ -15,7 +15,6 @@ import signal
 import subprocess
 import time
 
-import numpy as np
 import pytest
 
 from uav_search_agent.protocol.message_bounds import MessageBounds
