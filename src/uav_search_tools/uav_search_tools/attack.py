@@ -23,9 +23,11 @@ from uav_search_agent.params_io import read_params_file, write_params_file
 
 from . import start
 from .flood import _rejections
-from .insider_node import ATTACKS, REMAPPED
 from .presets import mission_file
 from .processes import ThisHost
+
+ATTACKS = ("direct", "relay", "mitm", "far-plan")           # what insider_node.py does
+REMAPPED = {"outbox/estimate": "mitm/estimate", "outbox/plan": "mitm/plan", "outbox/clears": "mitm/clears"}
 
 
 class InsiderPlacement(ThisHost):

@@ -29,9 +29,9 @@ from uav_search_agent.ros.qos import STEP, latched
 from uav_search_agent.ros.signing import signed_bytes_of
 from uav_search_msgs.msg import MissionState, Observation, PlannedInputs, SharedEstimate
 
-ATTACKS = ("direct", "relay", "mitm", "far-plan")
+from .attack import ATTACKS
+
 MITM_SHIFT, FAR_PLAN = 50.0, 200.0          # m
-REMAPPED = {"outbox/estimate": "mitm/estimate", "outbox/plan": "mitm/plan", "outbox/clears": "mitm/clears"}
 
 
 def all_explored(liar, step, shape):
