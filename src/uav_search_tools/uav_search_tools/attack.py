@@ -22,7 +22,7 @@ import sys
 from uav_search_agent.params_io import read_params_file, write_params_file
 
 from . import start
-from .flood import _rejections
+from .flood import rejection_count
 from .presets import mission_file
 from .processes import ThisHost
 
@@ -87,7 +87,8 @@ def figures(out, liar):
     agents = s.get("agents", {})
     by_uav = {int(u): n for u, n in (s.get("invariant_violations_by_uav") or {}).items()}
     named_by = sorted(int(name[3:]) for name, a in agents.items() if (a.get("accused") or {}).get(str(liar)))
-    return {"status": s.get("status"), "rejections": _rejections(s) + sum(_rejections(a) for a in agents.values()),
+    rejected = rejection_count(s) + sum(rejection_count(a) for a in agents.values())
+    return {"status": s.get("status"), "rejections": rejected,
             "violations": s.get("invariant_violations"), "violations_by_uav": by_uav,
             "honest_violations": sum(n for u, n in by_uav.items() if u != liar) if by_uav else None,
             "named_by": named_by}

@@ -47,7 +47,8 @@ def run(flood, args, out):
     return figures(out, args.duration)
 
 
-def _rejections(summary):
+def rejection_count(summary):
+    """Messages rejected in a summary (the world's or an agent's), every kind and reason."""
     return sum(n for kind, cats in summary.get("rejections", {}).items() if kind != "by_sender" for n in cats.values())
 
 
@@ -61,7 +62,7 @@ def figures(out, duration):
     period = s["simulated_time"] / s["steps"] if s.get("steps") else None
     return {"rtf": s["real_time_factor"], "missed": s["missed_controls"], "measured": measured,
             "flown": int(round(duration / period)) if period else None, "rss": rss,
-            "rejections": _rejections(s) + _rejections(s["agents"].get("uav1", {}))}
+            "rejections": rejection_count(s) + rejection_count(s["agents"].get("uav1", {}))}
 
 
 def spread(values):
