@@ -113,9 +113,12 @@ def test_rejections_are_counted_without_scanning_the_counts():
 
 # --- a flood of replays on a lockstep mission ---------------------------------------------
 class Replayer:
-    """Captures UAV 1's and UAV 2's genuine signed estimates and, every 5 ms, replays
-    UAV 1's latest onto /uav1/outbox/estimate and, cycling, UAV 2's onto /uav1/inbox/estimate;
+    """Captures UAV 1's and UAV 2's genuine signed estimates and replays UAV 1's latest onto
+    /uav1/outbox/estimate and, cycling, UAV 2's onto /uav1/inbox/estimate: a burst on every
+    new capture (so every step is flooded, however busy the machine) and one more pair every 5 ms;
     ``flooded``: the steps (of UAV 1's latest) during which it replayed."""
+
+    BURST = 20
 
     def __init__(self, g, ctx):
         import rclpy
@@ -126,11 +129,18 @@ class Replayer:
         self.captured = {1: [], 2: []}
         for i in (1, 2):
             self.node.create_subscription(SharedEstimate, f"/uav{i}/outbox/estimate",
-                                          lambda raw, i=i: self.captured[i].append(raw), STEP, raw=True)
+                                          lambda raw, i=i: self.capture(i, raw), STEP, raw=True)
         self.outbox = self.node.create_publisher(SharedEstimate, "/uav1/outbox/estimate", STEP)
         self.inbox = self.node.create_publisher(SharedEstimate, "/uav1/inbox/estimate", STEP)
         self.sent, self.flooded = 0, set()
         self.node.create_timer(0.005, self.replay)
+
+    def capture(self, i, raw):
+        if raw in self.captured[i]:                     # its own replays come back on /uav1/outbox
+            return
+        self.captured[i].append(raw)
+        for _ in range(self.BURST):
+            self.replay()
 
     def replay(self):
         from uav_search_agent.protocol.cdr_head import read_head

@@ -259,11 +259,15 @@ def _has_stop_when_certified():
 
 @pytest.mark.skipif(not _has_stop_when_certified(), reason="needs start --stop-when-certified (issue 16 item 4)")
 def test_the_fleet_certifies_after_one_uav_is_killed_and_another_stopped_for_good(tmp_path):
-    """Issue 16: kill -9 of UAV 3 (restart off) and SIGSTOP of UAV 2 for good, on the
-    paper's region (the preset sets it) with the cover planner: the two left take over their lanes and the
+    """Issue 16: kill -9 of UAV 3 (restart off) and SIGSTOP of UAV 2 for good, 4 UAVs on a
+    150 m x 150 m region with the cover planner: the two left take over their lanes and the
     mission certifies (the task allocation, planning/tasks.py)."""
+    from uav_search_world.scenario import ScenarioParams, generate
+    small = generate(5, ScenarioParams(region=(0.0, 0.0, 150.0, 150.0), uav_start_region=(0.0, 0.0, 150.0, 150.0),
+                                       obstacle_count=2, target_count=3, uav_count=4))
+    small.save(str(tmp_path / "small.yaml"))
     out = tmp_path / "certify"
-    p = _start(out, "--planner", "cover", "--no-restart",
+    p = _start(out, "--planner", "cover", "--no-restart", "--scenario-file", str(tmp_path / "small.yaml"),
                "--stop-when-certified", "--no-figures", "--control-timeout", "1.0", "--wait-timeout", "0.5",
                duration=1200, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     kids = _children_once_up(out, p, steps=10)

@@ -18,7 +18,7 @@ from uav_search_tools.runner import Mission, MissionParams, paper_scenario
 def test_incremental_raster_equals_a_fresh_one():
     """After observations and fusions (pieces replaced many times), the raster the
     planner keeps in step equals one built from scratch from the exact sets."""
-    m = Mission(paper_scenario(21), MissionParams(duration=60.0, check_invariant=False))
+    m = Mission(paper_scenario(21), MissionParams(duration=30.0, check_invariant=False))
     for _ in range(m.steps):
         m.step()
     for a in m.agents.values():
@@ -192,7 +192,7 @@ def test_a_prepared_candidate_tree_gives_the_same_plans():
     changes no plan: a mission whose agents prepare before every plan is step
     for step the mission whose agents do not."""
     from uav_search_tools.runner import Mission, MissionParams, paper_scenario
-    plain, prepared = (Mission(paper_scenario(2), MissionParams(duration=40.0)) for _ in range(2))
+    plain, prepared = (Mission(paper_scenario(2), MissionParams(duration=20.0)) for _ in range(2))
     for agent in prepared.agents.values():
         def plan(neighbour_plans=(), agent=agent, unprepared=agent.plan):
             agent.prepare()

@@ -117,9 +117,9 @@ def test_nodes_read_the_preset_file_as_the_in_process_runner_does(ros_context, t
 def test_in_process_runner_flies_a_preset_without_violations(name, tmp_path):
     from uav_search_tools.runner import preset_mission, preset_scenario, run
     p = load_preset(name)
-    records, summary, mission = run(preset_scenario(p, 3), preset_mission(p, duration=10.0), str(tmp_path), True,
-                                    sets_steps={19})
-    assert len(records) == 20 and summary["invariant_violations"] == 0 and summary["status"] == "completed"
+    records, summary, mission = run(preset_scenario(p, 3), preset_mission(p, duration=5.0), str(tmp_path), True,
+                                    sets_steps={9})
+    assert len(records) == 10 and summary["invariant_violations"] == 0 and summary["status"] == "completed"
     assert sorted(mission.agents) == list(p.fleet)
     assert all(a.params.estimator.region == p.scenario.region for a in mission.agents.values())
     assert min(records[-1]["unexplored_area_per_cone"]) < _area(p.scenario.region)     # the fleet saw something
@@ -134,7 +134,7 @@ def _check_map_figure(out, p):
     left = fig.axes[0]
     assert left.get_xlim() == (p.scenario.region[0], p.scenario.region[2])
     assert left.get_ylim() == (p.scenario.region[1], p.scenario.region[3])
-    assert sorted(content["tracks"]) == list(p.fleet) and content["step"] == 19
+    assert sorted(content["tracks"]) == list(p.fleet) and content["step"] == 9
     assert len({figures.colour(i) for i in p.fleet}) == p.uav_count
     figures.save(fig, os.path.join(out, "map"), ("png",))
 

@@ -34,17 +34,25 @@ class UnexploredRaster:
         self.cy = self.y0 + (np.arange(self.ny) + 0.5) * cell
         gx, gy = np.meshgrid(self.cx, self.cy)
         gx, gy = gx.ravel(), gy.ravel()
-        b = tiled.tiling.bounds
-        tile_of = np.full(gx.shape, -1)
-        for t in range(len(b)):
-            tile_of[(gx >= b[t, 0]) & (gx < b[t, 2]) & (gy >= b[t, 1]) & (gy < b[t, 3])] = t
-        self.tile_cells = [np.flatnonzero(tile_of == t) for t in range(len(b))]
+        self.tile_cells = self._cells_of_tiles(tiled.tiling.bounds)
         self.gx, self.gy = gx, gy
         self.masks = np.zeros((len(tiled), self.nx * self.ny), dtype=bool)
         self._ids = np.zeros(tiled.pieces.shape, dtype=np.int64)
         for t, cells in enumerate(self.tile_cells):
             self.masks[:, cells] = True
         self.sync(tiled)
+
+    def _cells_of_tiles(self, bounds):
+        """Per tile, the flat indices of the cell centres in [x0, x1) x [y0, y1) (a later tile wins)."""
+        tile_of = np.full((self.ny, self.nx), -1)
+        ix = np.searchsorted(self.cx, bounds[:, [0, 2]], side="left")      # cx >= x0 from ix0, cx < x1 before ix1
+        iy = np.searchsorted(self.cy, bounds[:, [1, 3]], side="left")
+        for t in range(len(bounds)):
+            tile_of[iy[t, 0]:iy[t, 1], ix[t, 0]:ix[t, 1]] = t
+        tile_of = tile_of.ravel()
+        order = np.argsort(tile_of, kind="stable")
+        starts = np.searchsorted(tile_of[order], np.arange(len(bounds) + 1))
+        return [order[starts[t]:starts[t + 1]] for t in range(len(bounds))]
 
     def sync(self, tiled):
         """Re-rasterise the pieces that changed (by identity) since the last sync.
