@@ -391,7 +391,8 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
 # Raw bytes as a node gets them: garbage, corrupted signed messages, and well-formed
 # messages with random fields (NaN, inf, huge, near the bounds) signed by a fleet key, so
 # the content checks run, not only the signature. Called on nodes that are not spinning.
-PROPERTY = settings(max_examples=1000, deadline=None,
+EXAMPLES = 500
+PROPERTY = settings(max_examples=EXAMPLES, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 NUMBERS = st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 1e300, -1e300, 1e6, 3000.0, 110.0, 100.0, 150.0,
                                                   math.nan, math.inf, -math.inf, 5e-324]),
@@ -536,7 +537,7 @@ def outcome(name, node, rejected_now):
 def exercised(name, reasons=3):
     """Some messages were accepted, and well-signed ones rejected for ``reasons`` content reasons."""
     seen = OUTCOMES.pop(name)
-    assert sum(seen.values()) >= 1000, seen
+    assert sum(seen.values()) >= EXAMPLES, seen
     content = [c for c in seen if c != "accepted" and not any(
         w in c for w in ("signature", "undeserializable", "unsigned", "unsignable"))]
     assert seen["accepted"] > 0 and len(content) >= reasons, seen

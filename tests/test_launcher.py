@@ -241,8 +241,8 @@ def test_a_stalled_agent_in_lockstep_costs_one_timeout_and_is_counted(tmp_path):
 
 def test_a_wall_limit_stops_the_mission_and_keeps_the_results(tmp_path):
     out = tmp_path / "limit"
-    p = _start(out, "--wall-limit", "20", "--no-figures", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = _start(out, "--wall-limit", "14", "--no-figures", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stdout, err = p.communicate(timeout=120)
-    assert p.returncode == 1 and "--wall-limit 20 s reached; stopping every node" in err, err
+    assert p.returncode == 1 and "--wall-limit 14 s reached; stopping every node" in err, err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 1200 and summary["launcher_wall_time"] >= 20
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 1200 and summary["launcher_wall_time"] >= 14

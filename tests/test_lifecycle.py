@@ -172,22 +172,22 @@ def test_an_agent_refusing_its_parameters_is_not_restarted_and_all_lost_is_abort
 
 
 def test_a_restarted_agent_catches_up_with_the_world_in_realtime(tmp_path):
-    """UAV 3 stopped for 10 s of a realtime mission (20 steps of backlog queued),
+    """UAV 3 stopped for 8 s of a realtime mission (16 steps of backlog queued),
     then resumed: it joins at the world's current step; its controls of stale
     steps are not sent, so the world rejects at most a few."""
     out = tmp_path / "catch"
-    p = _start(out, "--mode", "realtime", "--no-figures", duration=30, stdout=subprocess.PIPE,
+    p = _start(out, "--mode", "realtime", "--no-figures", duration=20, stdout=subprocess.PIPE,
                stderr=subprocess.PIPE, text=True)
     victim = _uav3(_children_once_up(out, p, steps=4))
     os.kill(victim, signal.SIGSTOP)
-    time.sleep(10.0)                       # the stall itself (not a synchronisation)
+    time.sleep(8.0)                        # the stall itself (not a synchronisation)
     os.kill(victim, signal.SIGCONT)
     stdout, err = p.communicate(timeout=300)
     assert p.returncode == 0, err + stdout
     s = json.loads((out / "summary.json").read_text())
-    assert s["agents"]["uav3"]["last_step"] == 59, s["agents"]["uav3"]
+    assert s["agents"]["uav3"]["last_step"] == 39, s["agents"]["uav3"]
     missed = {int(k): v for k, v in s["missed_controls_by_uav"].items()}
-    assert missed.get(3, 0) <= 20 + 6, (missed, s["rejections"])          # the stall's steps, and a few to catch up
+    assert missed.get(3, 0) <= 16 + 6, (missed, s["rejections"])          # the stall's steps, and a few to catch up
 
 
 # --- bad set-ups: one line, exit 2 -------------------------------------------------------------

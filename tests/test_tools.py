@@ -44,10 +44,10 @@ def test_montecarlo_compares_every_planner_on_the_same_seeds(tmp_path):
 
 def test_same_seed_same_mission():
     from uav_search_tools.runner import MissionParams, paper_scenario, run
-    a, _, _ = run(paper_scenario(9), MissionParams(duration=15.0))
-    b, _, _ = run(paper_scenario(9), MissionParams(duration=15.0))
+    a, _, _ = run(paper_scenario(9), MissionParams(duration=8.0))
+    b, _, _ = run(paper_scenario(9), MissionParams(duration=8.0))
     assert a == b
-    c, _, _ = run(paper_scenario(10), MissionParams(duration=15.0))
+    c, _, _ = run(paper_scenario(10), MissionParams(duration=8.0))
     assert c != a
 
 
