@@ -3,6 +3,9 @@ combination on hand-made sets, the records' path through the agent and its step,
 the invariant on seeded in-process worlds with f = 1, and one author whose records
 hold anything within the bounds never making an honest UAV's sets miss a true target."""
 
+from dataclasses import replace
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import shapely
@@ -15,12 +18,15 @@ from uav_search_agent.estimation.estimate_delta import full_delta
 from uav_search_agent.estimation.estimator import Estimate
 from uav_search_agent.model.polygons import EMPTY
 from uav_search_agent.model.tiles import TiledSets
-from uav_search_agent.model.uav_model import EstimatorParams
+from uav_search_agent.model.uav_model import EstimatorParams, UavModel
+from uav_search_agent.protocol.message_bounds import MessageBounds, OutOfBounds, check_target_ids
+from uav_search_agent.protocol.wire import MessageError
 from uav_search_tools.runner import Mission, MissionParams, with_byzantine_tolerance
 from uav_search_world.relay import component, connected
 from uav_search_world.link_faults import LinkFaultParams
 from uav_search_world.scenario import ScenarioParams, generate
 from uav_search_world.truth import invariant_violations
+from uav_search_world.world import WorldParams
 
 from helpers import tiled
 from test_invariant import start_near_targets
@@ -99,6 +105,41 @@ def test_shared_estimates_are_not_fused():
     e = estimator(1)
     e.fuse(record(e, X_T))
     assert e.ignored_estimates == 1 and same(whole(e.unexplored), X_T)
+
+
+def test_a_liars_invented_target_ids_are_refused_with_its_record():
+    """Issue 18: a liar's record listing 64 ids of targets that do not exist would push an
+    honest UAV's estimate (the union of every author's list) past bounds.max_targets,
+    and every receiver would reject it; records are admitted with ids 1..max_targets."""
+    bounds = MessageBounds()
+    e = estimator(1)
+    e.fuse_record(3, record(e, EMPTY, {j: box(j, 0, j + 1, 1) for j in range(1, 11)}))      # the 10 true ones
+    e.fuse_record(2, record(e, EMPTY, {j: X_T for j in range(11, 11 + bounds.max_targets)}))
+    with pytest.raises(OutOfBounds, match="exceed"):
+        check_target_ids(list(e.snapshot().targets), bounds)              # what the receivers check
+    agent = agents(1, fleet=(1, 2, 3))[1]
+    invented = SimpleNamespace(targets=[SimpleNamespace(target_id=j, set=None) for j in range(60, 70)])
+    with pytest.raises(MessageError, match="target id"):
+        agent.record_stream.decode(invented)                             # refused, logged, never fused
+    assert check_target_ids([65], agent.stream.bounds) == [65]         # an estimate still may (never fused at f >= 1)
+    e = estimator(1)                                                    # the most a liar can list now
+    e.fuse_record(3, record(e, EMPTY, {j: box(j, 0, j + 1, 1) for j in range(1, 11)}))
+    e.fuse_record(2, record(e, EMPTY, {j: X_T for j in range(1, bounds.max_targets + 1)}))
+    assert check_target_ids(list(e.snapshot().targets), bounds) == list(range(1, bounds.max_targets + 1))
+
+
+def test_the_world_refuses_target_ids_above_max_targets_with_f1(tmp_path):
+    from uav_search_world.parameters import mission_world
+    scenario = generate(1, ScenarioParams(region=REGION, target_count=2, obstacle_count=0, uav_start_region=REGION))
+    scenario.targets[1] = replace(scenario.targets[1], target_id=65)
+    path = str(tmp_path / "scenario.yaml")
+    scenario.save(path)
+    model = UavModel(estimator=EstimatorParams(region=REGION, byzantine_tolerance=1))
+    p = SimpleNamespace(scenario_file=path)
+    with pytest.raises(ValueError, match="1..bounds.max_targets"):
+        mission_world(p, ScenarioParams(region=REGION, uav_start_region=REGION), WorldParams(), model, MessageBounds())
+    mission_world(p, ScenarioParams(region=REGION, uav_start_region=REGION), WorldParams(), replace(model, estimator=EstimatorParams(
+        region=REGION)), MessageBounds())                                 # f = 0: as before
 
 
 def agents(f, fleet=(1, 2)):

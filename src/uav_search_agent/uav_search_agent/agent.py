@@ -4,7 +4,7 @@ Per step: observe -> share estimate (a delta, estimate_delta.py) -> fuse
 neighbours' estimates -> plan. When each happens is the step protocol,
 agent_step.AgentStep, which the ROS node, the in-process runner and the tests drive.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from uav_search_agent.model.cones import paper_cones
 from uav_search_agent.planning import PLANNERS, make_planner
@@ -45,6 +45,16 @@ class AgentParams:
         return self
 
 
+def record_bounds(bounds):
+    """The bounds a record is admitted under (f >= 1): target ids 1..max_targets. Every
+    target's id is (the world refuses other scenarios at f >= 1) and an honest record
+    lists only its author's detections, so no true target is refused; an honest UAV
+    adopts every id a record lists (corroboration.py), and with ids up to max_targets
+    its own estimate never lists more than max_targets (a liar's invented ids above
+    it would push it past the bound, and every receiver would reject it)."""
+    return replace(bounds, max_target_id=min(bounds.max_target_id, bounds.max_targets))
+
+
 class Agent:
     def __init__(self, uav_id, params=AgentParams(), fleet=(), cones=None, bounds=MessageBounds(), library=None):
         """fleet: all UAV ids (the lawnmower and the cover planner split the work among them);
@@ -65,8 +75,8 @@ class Agent:
         self.state = None
         self.evidence = Evidence(uav_id, params.dynamics)    # what the others signed that proves a lie
         self.sender, self.stream = self._estimate_channel(params, bounds)
-        self.record_sender, self.record_stream = (self._estimate_channel(params, bounds) if self.byzantine_tolerance
-                                                  else (None, None))
+        self.record_sender, self.record_stream = (self._estimate_channel(params, record_bounds(bounds))
+                                                  if self.byzantine_tolerance else (None, None))
 
     def _estimate_channel(self, params, bounds):
         """(DeltaSender, EstimateStream) sharing one PieceDigests: estimates, or records."""

@@ -117,6 +117,9 @@ def mission_world(p, scenario_params, world_params, model, bounds):
         scenario = generate(p.seed, on_uav_model(scenario_params, model), model.seeker)
     if len(scenario.targets) > bounds.max_targets or any(t.target_id > bounds.max_target_id for t in scenario.targets):
         raise ValueError("bounds.max_targets or bounds.max_target_id is below the scenario's targets")
+    if model.estimator.byzantine_tolerance and any(t.target_id > bounds.max_targets for t in scenario.targets):
+        raise ValueError("with estimator.byzantine_tolerance >= 1 target ids must be 1..bounds.max_targets "
+                         "(records listing others are refused: agent.record_bounds)")
     outside = _targets_outside(scenario)
     if outside:
         raise ValueError(f"targets {outside} of the scenario lie outside X_T (estimator.search_area or region)")
