@@ -391,7 +391,7 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
 # Raw bytes as a node gets them: garbage, corrupted signed messages, and well-formed
 # messages with random fields (NaN, inf, huge, near the bounds) signed by a fleet key, so
 # the content checks run, not only the signature. Called on nodes that are not spinning.
-EXAMPLES = 500
+EXAMPLES = 1000
 PROPERTY = settings(max_examples=EXAMPLES, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 NUMBERS = st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 1e300, -1e300, 1e6, 3000.0, 110.0, 100.0, 150.0,
