@@ -1,10 +1,12 @@
 """Test set-up: every test session gets a ROS_DOMAIN_ID of its own (held by a
 lock file) and keeps DDS discovery on this machine, so parallel runs never see
-each other. ROS-free tests do not need any of it."""
+each other. ROS-free tests do not need any of it. Hypothesis draws the same
+examples in every run (derandomize): a property test passes or fails for good."""
 import os
 import sys
 
 import pytest
+from hypothesis import settings
 
 sys.path.insert(0, os.path.dirname(__file__))
 
@@ -13,6 +15,8 @@ from uav_search_tools.processes import DomainLock  # noqa: E402
 _lock = DomainLock()
 os.environ["ROS_DOMAIN_ID"] = str(_lock.domain)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+settings.register_profile("uavs", derandomize=True)
+settings.load_profile("uavs")
 
 
 @pytest.fixture
