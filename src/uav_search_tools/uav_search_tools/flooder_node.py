@@ -4,6 +4,8 @@
            /uav1/outbox/estimate, UAV 2's onto /uav1/inbox/estimate
   junk     small unsigned CDR-shaped messages on every topic UAV 1's agent and
            the world subscribe for UAV 1
+  unheard  the same junk on the same topics of UAV 9, whom no node of a default
+           mission subscribes: what is left is the flooder's own CPU
 RATE: messages per second per topic; 0: as fast as one publisher can.
 """
 import sys
@@ -34,7 +36,8 @@ def flooder(kind, rate):
         pubs = [(node.create_publisher(msgs.SharedEstimate, "/uav1/outbox/estimate", STEP), 1),
                 (node.create_publisher(msgs.SharedEstimate, "/uav1/inbox/estimate", STEP), 2)]
     else:
-        pubs = [(node.create_publisher(getattr(msgs, cls), f"/uav1/{topic}", STEP), None)
+        uav = 9 if kind == "unheard" else 1
+        pubs = [(node.create_publisher(getattr(msgs, cls), f"/uav{uav}/{topic}", STEP), None)
                 for topic, cls in TOPICS_OF_UAV1]
     sent, t0 = 0, None
     while True:
