@@ -189,3 +189,22 @@ def test_a_stale_claimer_the_heard_majority_outlasts_is_taken_over_by_a_busy_uav
     busy = allocate(1, (0, 1, 4), held={2: frozenset(), 4: frozenset()}, stale=stale,
                     **{**args, "pending": lambda t: t in (0, 1, 4)})
     assert busy.taken == ()
+
+
+def test_a_residue_is_not_work_in_the_loads_the_releases_and_a_busy_takeover():
+    """A lane with a few pairs left (flown, or cleared by the others) is no lane's
+    flight of work: a UAV holding only residues is dealt the free lanes and is
+    released one by a loaded UAV; a busy UAV takes no residue from a stale claimer.
+    Without ``worth`` every valued lane counts, as before."""
+    from uav_search_agent.planning.tasks import allocate
+    deal = dict(held={2: frozenset({2, 3})}, valued={0, 1, 2, 3, 4, 5}, pending=lambda t: t > 3, cost=lambda t: t)
+    assert allocate(1, (0, 1), **deal).taken == (4,)                    # loads 2 and 2: one each
+    assert allocate(1, (0, 1), worth={2, 3, 4, 5}, **deal).taken == (4, 5)     # its residues 0, 1: load 0
+    give = dict(held={2: frozenset({3, 4})}, valued={0, 1, 2, 3, 4}, pending=lambda t: t < 3, cost=lambda t: t,
+                keep=0)
+    assert allocate(1, (0, 1, 2), **give).dropped == ()
+    assert allocate(1, (0, 1, 2), worth={0, 1, 2}, **give).dropped == (2,)    # UAV 2 holds only residues
+    stale = dict(held={2: frozenset({1}), 4: frozenset({4})}, valued={0, 1, 2, 3, 4, 5}, pending=lambda t: t == 0,
+                 cost=lambda t: t, stale={3: frozenset({2, 3, 5})})
+    assert allocate(1, (0,), **stale).taken == (2,)
+    assert allocate(1, (0,), worth={0, 1, 3, 4, 5}, **stale).taken == (3,)   # 2 is a residue

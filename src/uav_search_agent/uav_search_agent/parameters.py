@@ -153,5 +153,8 @@ AGENT_DOCS = {
     "cover.claim_timeout": Doc("a UAV's task claims are stale after this long without news of a plan of it "
                                "(heard, or relayed by the others): a UAV takes them when idle, or when it has fewer "
                                "lanes left and most of the others are heard from (docs/model.md, Cover)", "s", 1.0, 36000.0),
+    "cover.residue_value": Doc("a lane that would clear fewer (cone, cell) pairs is a residue, not work: it does not "
+                               "count in the loads that balance the lanes, nor is it taken from a stale claimer by a "
+                               "busy UAV (docs/model.md, Cover); 0: every lane with value is work", "", 0, 10 ** 9),
     "cover.straight_tolerance": Doc("a neighbour this straight (rad and rad/s) is on a pass", "", 0.0001, 1.0),
 }

@@ -88,6 +88,7 @@
       straight_tolerance: 0.02
       claim_lease: 5.0
       claim_timeout: 45.0
+      residue_value: 100
     sharing: {full_every: 20}
     planner: mpc
     uav_id: 1

@@ -52,6 +52,7 @@ class CoverParams:
     straight_tolerance: float = 0.02  # rad and rad/s: a neighbour this straight is on a pass
     claim_lease: float = 5.0          # s in range without a plan from a UAV: its claims lapse (tasks.py)
     claim_timeout: float = 45.0       # s without news of a plan of a UAV: its claims are stale
+    residue_value: int = 100          # (cone, cell) pairs: a lane clearing fewer is a residue, not work (tasks.py)
 
     def validate(self):
         return in_range(self, "cover.")
@@ -219,7 +220,8 @@ class CoverPlanner(Planner):
         self.book.allocate({n for n, v in enumerate(value) if v > 0},
                            lambda n: value[n] > 0 and (tasks[n].heading, tasks[n].row) not in self.flown,
                            lambda n: shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length,
-                           None if self.goal is None else self.goal.task, self.release_spent)
+                           None if self.goal is None else self.goal.task, self.release_spent,
+                           {n for n, v in enumerate(value) if v >= max(1, self.params.residue_value)})
 
     def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
         """The inputs of the next ``plan_steps`` steps along the current pass (the

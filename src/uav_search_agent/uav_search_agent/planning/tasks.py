@@ -27,21 +27,24 @@ the lower id's. UAV i, knowing the live claims of the others:
      the others, for whom the lane has value until f + 1 UAVs have flown it,
      take it as free (its residue is the mop-up's, cover.py);
   2. takes its block of the F free tasks (valued, held by no live claim): they
-     are dealt one at a time to the live UAV holding the fewest valued tasks
+     are dealt one at a time to the live UAV holding the fewest tasks of work
+     (valued, and with ``worth`` not a mere residue: a lane flown or cleared by
+     the others still holds a few pairs, but not a lane's flight of work)
      (ties: the lowest id), and each takes, in id order, a contiguous block of
      as many as it was dealt (``free_block``). Every UAV that sees the same
      claims deals the same, so all take their blocks at once without conflict
      (the first round's cheapest-first grab by every UAV at once made the lower
      ids win each conflict: one UAV got 9 lanes, another 5, after a loss): implicit
      coordination, every UAV running the same deterministic deal on what it knows;
-  3. releases its costliest pending task (not the one it flies) when some live
-     UAV holds at least 2 fewer (a UAV that joins): then it does not take it back;
+  3. releases its costliest pending task of work (not the one it flies) when some
+     live UAV holds at least 2 fewer (a UAV that joins, or one whose lanes are all
+     flown): then it does not take it back;
   4. with nothing of its own left to fly and no free task, or with fewer left
-     than the S stale tasks (valued) while the live others outnumber the stale
-     ones, takes a fair share ceil(S / live UAVs) of them, cheapest first: a lost
-     UAV out of everyone's range is taken over while the others still fly their
-     own, and in a scattered fleet (most others stale) a busy one out of range is
-     not raced for its lanes.
+     than the S stale tasks (of work; any valued when idle) while the live
+     others outnumber the stale ones, takes a fair share ceil(S / live UAVs) of
+     them, cheapest first: a lost UAV out of everyone's range is taken over
+     while the others still fly their own, and in a scattered fleet (most
+     others stale) a busy one out of range is not raced for its lanes.
 Claims only route the fleet; the guarantee never depends on them.
 """
 import math
@@ -113,12 +116,13 @@ class TaskBook:
         """The Claims this UAV sends: its tasks, and what it knows of the others' latest plans."""
         return Claims(tuple(sorted(self.mine or ())), tuple(sorted(self.fresh.items())))
 
-    def allocate(self, valued, pending, cost, keep=None, release_spent=False):
+    def allocate(self, valued, pending, cost, keep=None, release_spent=False, worth=None):
         """Run ``allocate`` on this book and hold its result (``spent``: rule 1)."""
         if release_spent:
             self.spent.update(t for t in self.mine if t != keep and not pending(t))
             valued = valued - self.spent
-        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep, self.stale(), release_spent)
+        out = allocate(self.uav_id, self.mine, self.live(), valued, pending, cost, keep, self.stale(), release_spent,
+                       worth)
         self.mine = out.mine
         return out
 
@@ -137,7 +141,7 @@ def free_block(free, loads, uav_id):
     return free[start:start + counts[uav_id]]
 
 
-def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, release_spent=False):
+def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, release_spent=False, worth=None):
     """The Allocation of UAV ``uav_id`` (module docstring). ``mine``: its tasks;
     ``held``: {uav: task ids} of the live others; ``valued``: the tasks with value
     left in its sets; ``pending(t)``: its own task t is still to fly; ``cost(t)``:
@@ -146,28 +150,32 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, r
     it flies (never released); ``stale``: {uav: task ids} of the others without news
     for the timeout, taken (cheapest first, a fair share) when it has nothing else
     to fly, or fewer left than them while the live others outnumber the stale (rule 4);
-    ``release_spent``: also drop the tasks held that are not ``valued`` (rule 1)."""
+    ``release_spent``: also drop the tasks held that are not ``valued`` (rule 1);
+    ``worth``: the valued tasks that count as work (a residue does not: the loads
+    of rules 2 and 3, the stale tasks a busy UAV takes); default: all ``valued``."""
     lower = set().union(*(c for j, c in held.items() if j < uav_id))
     dropped = [t for t in mine if t in lower or release_spent and t not in valued]
     mine = [t for t in mine if t not in dropped]
     claimed = set(mine).union(*held.values())
     stale_tasks = set().union(*(stale or {}).values()) - claimed
     free = sorted(t for t in valued if t not in claimed and t not in stale_tasks)
-    loads = {j: len(c & valued) for j, c in held.items()}
+    work = valued if worth is None else worth
+    loads = {j: len(c & work) for j, c in held.items()}
     least = min(loads.values(), default=math.inf)
-    loads[uav_id] = len(valued.intersection(mine))
+    loads[uav_id] = len(work.intersection(mine))
     todo = [t for t in mine if pending(t)]
     taken = free_block(free, loads, uav_id)
-    left = sorted(valued & stale_tasks)
     idle = not todo and not taken
+    left = sorted((valued if idle else work) & stale_tasks)
     if left and (idle or len(held) > len(stale) and len(todo) + len(taken) < len(left)):
         for _ in range(math.ceil(len(left) / (1 + len(held)))):
             taken.append(min(left, key=lambda t: (cost(t), t)))
             left.remove(taken[-1])
     mine += taken
     todo += taken
-    spare = [t for t in todo if t != keep]
-    if spare and least < len(todo) - 1:
+    due = [t for t in todo if t in work]
+    spare = [t for t in due if t != keep]
+    if spare and least < len(due) - 1:
         t = max(spare, key=lambda t: (cost(t), t))
         mine.remove(t)
         dropped.append(t)
