@@ -375,8 +375,10 @@ def test_a_silent_uav_costs_one_timeout_and_its_neighbour_plans_after_wait_timeo
     from uav_search_msgs.msg import ControlCommand, Observation, PlannedInputs, RelayNotice, SharedEstimate
     uavs = [(1, 60.0, 150.0, math.pi / 2), (2, 100.0, 150.0, math.pi / 2)]
     path, _ = make_scenario(tmp_path, uavs)
+    # control_timeout well above UAV 1's wait_timeout + step on a loaded machine: at 0.6 s a load
+    # spike made UAV 1 late in both timed-out steps, lost-link too, and then never waited for
     g = Graph(ros_context, keystore, path, [1], duration=3.0, fleet_ids=[1, 2], agent_overrides=[("wait_timeout", 0.3)],
-              control_timeout=0.6)
+              control_timeout=1.5)
     hung = rclpy.create_node("agent", namespace="/uav2", context=ros_context)
     pubs = [hung.create_publisher(t, f"/uav2/{n}", STEP) for t, n in
             ((ControlCommand, "control"), (SharedEstimate, "outbox/estimate"), (PlannedInputs, "outbox/plan"))]
