@@ -138,8 +138,8 @@ def test_the_world_refuses_target_ids_above_max_targets_with_f1(tmp_path):
     p = SimpleNamespace(scenario_file=path)
     with pytest.raises(ValueError, match="1..bounds.max_targets"):
         mission_world(p, ScenarioParams(region=REGION, uav_start_region=REGION), WorldParams(), model, MessageBounds())
-    mission_world(p, ScenarioParams(region=REGION, uav_start_region=REGION), WorldParams(), replace(model, estimator=EstimatorParams(
-        region=REGION)), MessageBounds())                                 # f = 0: as before
+    f0 = replace(model, estimator=EstimatorParams(region=REGION))
+    mission_world(p, ScenarioParams(region=REGION, uav_start_region=REGION), WorldParams(), f0, MessageBounds())   # as before
 
 
 def agents(f, fleet=(1, 2)):
