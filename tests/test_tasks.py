@@ -208,3 +208,34 @@ def test_a_residue_is_not_work_in_the_loads_the_releases_and_a_busy_takeover():
                  cost=lambda t: t, stale={3: frozenset({2, 3, 5})})
     assert allocate(1, (0,), **stale).taken == (2,)
     assert allocate(1, (0,), worth={0, 1, 3, 4, 5}, **stale).taken == (3,)   # 2 is a residue
+
+
+def test_a_uav_tours_its_lanes_of_work_before_its_residues():
+    """cover.work_first: of the held unflown lanes, those clearing at least
+    cover.residue_value pairs are toured first; with none, all of them (a UAV
+    holding a lost UAV's lanes flew residues of 0-9 pairs before its one lane
+    of 266: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s, with it 425.5 s)."""
+    from uav_search_agent.planning.cover import Pass, work_first
+
+    def lane(task, value):
+        return Pass(0.0, 0, task, 0.0, (0.0, 0.0, 0.0), (1.0, 0.0), (0, 1), value, 1.0, None, task)
+    held = [lane(1, 9), lane(2, 266), lane(3, 0), lane(4, 100)]
+    assert [c.task for c in work_first(held, 100)] == [2, 4]
+    assert [c.task for c in work_first(held[:1] + held[2:3], 100)] == [1, 3]
+    assert [c.task for c in work_first(held, 0)] == [1, 2, 4]      # 0: every lane with value is work
+
+
+def test_a_residue_goes_to_a_uav_without_work_not_back():
+    """Rule 3 for residues: a UAV that holds work and a pending residue releases
+    the residue while some live UAV holds no work, and the deal gives it to that
+    UAV, not back; a UAV with only residues, or with f >= 1, keeps its own."""
+    from uav_search_agent.planning.tasks import allocate
+    common = dict(valued={0, 1, 3}, worth={0}, cost=lambda t: t)
+    release = allocate(1, (0, 1), held={2: frozenset({3})}, pending=lambda t: t in (0, 1), keep=0, **common)
+    assert release.dropped == (1,) and release.mine == (0,)
+    assert allocate(1, (0,), held={2: frozenset({3})}, pending=lambda t: t == 0, keep=0, **common).taken == ()
+    assert allocate(2, (3,), held={1: frozenset({0})}, pending=lambda t: False, **common).taken == (1,)
+    only_residues = dict(valued={1, 3, 4}, worth=set(), cost=lambda t: t, pending=lambda t: t in (1, 4), keep=1)
+    assert allocate(1, (1, 4), held={2: frozenset({3})}, **only_residues).dropped == ()
+    assert allocate(1, (0, 1), held={2: frozenset({3})}, pending=lambda t: t in (0, 1), keep=0,
+                    release_spent=True, **common).dropped == ()

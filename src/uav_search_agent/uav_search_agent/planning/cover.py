@@ -79,6 +79,14 @@ class CoverRaster(UnexploredRaster):
         self.masks[rows[owner[keep]], j * self.nx + i] = True
 
 
+def work_first(held, residue_value):
+    """The held unflown lanes (Pass) to tour now: those of work (value >= ``residue_value``,
+    tasks.py) if any, else all (a UAV that took over a lost UAV's lanes flew its residues
+    in tour order before its one lane of work: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s)."""
+    work = [c for c in held if c.value >= max(1, residue_value)]
+    return work or list(held)
+
+
 def view(masks, k):
     """Raster (L, NY, NX) seen along heading k: rows = lateral (left positive), cols = along."""
     if k == 0:
@@ -412,10 +420,11 @@ class CoverPlanner(Planner):
     def _best(self, pose, passes, altitude):
         """The next pass: while this UAV holds lanes (tasks.py) it has not flown, the
         first of them in the order of the shortest Dubins tour (as the lawnmower
-        orders its block); once all are flown, those again (``refly_share``: flying
-        them keeps the UAV where its neighbours fly, so their estimates reach it),
-        else the best of the lanes with value left, then of every row, by value per
-        second of the pass and of the best pass after it (two-pass look-ahead)."""
+        orders its block), its lanes of work before its residues (work_first, f = 0); once
+        all are flown, those again (``refly_share``: flying them keeps the UAV where
+        its neighbours fly, so their estimates reach it), else the best of the lanes
+        with value left, then of every row, by value per second of the pass and of
+        the best pass after it (two-pass look-ahead)."""
         tasks, _ = self.lane_tasks(altitude)
         held = set(self.book.mine)
         mine, found = [], []
@@ -431,6 +440,8 @@ class CoverPlanner(Planner):
             self.flown.clear()
             return self._best(pose, passes, altitude)
         if mine:
+            if not self.release_spent:          # f >= 1 releases its spent lanes instead (tasks.py, rule 1)
+                mine = work_first(mine, self.params.residue_value)
             jobs = [lanes.Job(c.approach, self._exit_pose(c)) for c in mine]
             first = mine[lanes.best_order(pose, jobs, self.tracking.turn_radius)[0]]
             self.flown.add((first.heading, first.row))

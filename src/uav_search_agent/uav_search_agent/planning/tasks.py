@@ -38,7 +38,10 @@ the lower id's. UAV i, knowing the live claims of the others:
      coordination, every UAV running the same deterministic deal on what it knows;
   3. releases its costliest pending task of work (not the one it flies) when some
      live UAV holds at least 2 fewer (a UAV that joins, or one whose lanes are all
-     flown): then it does not take it back;
+     flown): then it does not take it back; else, while it holds work and some live
+     UAV holds none, its costliest pending residue (not the one it flies; f = 0): the
+     deal gives it to a UAV without work, not back to it (UAV 3 lost at 60 s: UAV 1
+     flew a residue of 19 pairs after its last lane while UAV 2 was idle);
   4. with nothing of its own left to fly and no free task, or with fewer left
      than the S stale tasks (of work; any valued when idle) while the live
      others outnumber the stale ones, takes a fair share ceil(S / live UAVs) of
@@ -175,8 +178,11 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, r
     todo += taken
     due = [t for t in todo if t in work]
     spare = [t for t in due if t != keep]
-    if spare and least < len(due) - 1:
-        t = max(spare, key=lambda t: (cost(t), t))
+    residues = [t for t in todo if t not in work and t != keep]
+    release = spare if spare and least < len(due) - 1 else \
+        residues if not release_spent and least == 0 < len(due) else ()
+    if release:
+        t = max(release, key=lambda t: (cost(t), t))
         mine.remove(t)
         dropped.append(t)
     return Allocation(tuple(mine), tuple(taken), tuple(dropped))
