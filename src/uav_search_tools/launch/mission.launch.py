@@ -16,7 +16,7 @@ yourself to keep parallel runs apart.
 import os
 import tempfile
 
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler, Shutdown
 from launch.event_handlers import OnProcessExit
@@ -33,7 +33,19 @@ def _arg(context, name):
     return LaunchConfiguration(name).perform(context)
 
 
+def _rviz_config(context):
+    """rviz/mission.rviz if ``rviz:=true``, else None; without rviz2 a one-line error before any node starts."""
+    if _arg(context, "rviz").lower() not in ("1", "true"):
+        return None
+    try:
+        get_package_share_directory("rviz2")
+    except PackageNotFoundError:
+        raise RuntimeError("rviz:=true needs the rviz2 package (ros-jazzy-rviz2), which is not installed") from None
+    return os.path.join(SHARE, "rviz", "mission.rviz")
+
+
 def _nodes(context):
+    rviz = _rviz_config(context)
     preset = load_preset(_arg(context, "preset"), _arg(context, "params_file"))
     uavs = int(_arg(context, "uavs") or preset.uav_count)
     fleet = list(range(1, uavs + 1))
@@ -64,8 +76,8 @@ def _nodes(context):
     else:
         out.append(RegisterEventHandler(OnProcessExit(target_action=world,
                                                       on_exit=[Shutdown(reason="mission finished")])))
-    if _arg(context, "rviz").lower() in ("1", "true"):
-        out.append(Node(package="rviz2", executable="rviz2", arguments=["-d", os.path.join(SHARE, "rviz", "mission.rviz")]))
+    if rviz:
+        out.append(Node(package="rviz2", executable="rviz2", arguments=["-d", rviz]))
     return out
 
 
@@ -75,7 +87,7 @@ def generate_launch_description():
         DeclareLaunchArgument("uavs", default_value="", description="number of UAVs (default: the preset's)"),
         DeclareLaunchArgument("seed", default_value="1", description="scenario seed"),
         DeclareLaunchArgument("duration", default_value="600.0", description="simulated seconds"),
-        DeclareLaunchArgument("planner", default_value="mpc", description="mpc or lawnmower"),
+        DeclareLaunchArgument("planner", default_value="mpc", description="mpc, lawnmower or cover"),
         DeclareLaunchArgument("mode", default_value="lockstep", description="lockstep or realtime"),
         DeclareLaunchArgument("output_dir", default_value="", description="where the world writes its results"),
         DeclareLaunchArgument("record", default_value="", description="rosbag2 directory to record to"),
