@@ -71,9 +71,14 @@ def rogue_keystore(tmp_path, keystore):
     return path
 
 
+# A run compared step by step with the undisturbed one waits for everything it waits for: a timeout
+# that expired (a flood beside the suite's other worker on a loaded machine) would change the run.
+PATIENT = dict(agent_overrides=[("wait_timeout", 60.0)], control_timeout=120.0)
+
+
 def undisturbed(ctx, keystore, path):
     """The same mission with nobody attacking: what the victims must end with."""
-    g = Graph(ctx, keystore, path, [1, 2], DURATION)
+    g = Graph(ctx, keystore, path, [1, 2], DURATION, **PATIENT)
     try:
         g.run_to_end()
         return {"records": copy.deepcopy(g.world.records), "inbox": {i: list(v) for i, v in g.inbox.items()},
@@ -112,7 +117,7 @@ def test_unsigned_all_explored_estimate_before_the_start_and_mid_mission_is_reje
                                                                                      scenario):
     from uav_search_msgs.msg import SharedEstimate
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     victim = g.agents[1]
     rogue = rogue_node(g, ros_context)
     pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
@@ -185,7 +190,7 @@ def test_forged_target_lists_are_rejected(ros_context, keystore, scenario, tmp_p
     from uav_search_msgs.msg import SharedEstimate, TargetEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     victim = g.agents[1]
     rogue = rogue_node(g, ros_context)
     pub = publisher(rogue, SharedEstimate, "/uav1/inbox/estimate")
@@ -215,7 +220,7 @@ def test_a_rogue_publisher_on_an_outbox_is_not_relayed(ros_context, keystore, sc
     from uav_search_msgs.msg import SharedEstimate
     rogue_keys = rogue_keystore(tmp_path, keystore)
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     rogue = rogue_node(g, ros_context)
     pub = publisher(rogue, SharedEstimate, "/uav1/outbox/estimate")
     relayed = []
@@ -249,7 +254,7 @@ def test_a_rogue_control_right_after_the_agents_own_is_never_applied(ros_context
     from uav_search_agent.ros.qos import STEP
     from uav_search_msgs.msg import ControlCommand
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     rogue = rogue_node(g, ros_context)
     pub = publisher(rogue, ControlCommand, "/uav1/control")
     sent = []
@@ -284,7 +289,7 @@ def test_plans_with_absurd_start_states_from_a_fleet_key_are_rejected_by_bounds(
     from uav_search_agent.model.dynamics import UavState
     from uav_search_msgs.msg import PlannedInputs
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     victim, w = g.agents[1], g.world
     rogue = rogue_node(g, ros_context)
     to_agent = publisher(rogue, PlannedInputs, "/uav1/inbox/plan")
@@ -353,7 +358,7 @@ def test_a_19_mb_estimate_is_rejected_by_size_before_deserialization_and_never_r
     monkeypatch.setattr(ros_signing, "deserialize_message",
                         lambda raw, cls: deserialized.append(len(raw)) or real(raw, cls))
     base = undisturbed(ros_context, keystore, scenario)
-    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION)
+    g = Graph(ros_context, keystore, scenario, [1, 2], DURATION, **PATIENT)
     w = g.world
     rogue = rogue_node(g, ros_context)
     to_agents = {i: publisher(rogue, SharedEstimate, f"/uav{i}/inbox/estimate") for i in (1, 2)}

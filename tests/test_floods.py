@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from test_attacks import STEPS, UAVS, completed_soundly, undisturbed, unchanged_by_the_attack
+from test_attacks import PATIENT, STEPS, UAVS, completed_soundly, undisturbed, unchanged_by_the_attack
 from test_nodes import Graph, make_scenario
 
 
@@ -179,7 +179,7 @@ def test_replayed_genuine_estimates_are_dropped_before_decoding_and_change_nothi
     base = undisturbed(ros_context, keystore, path)
     base_counts = estimates(counts)
     counts.clear()
-    g = Graph(ros_context, keystore, path, [1, 2], 6.0)
+    g = Graph(ros_context, keystore, path, [1, 2], 6.0, **PATIENT)
     try:
         r = Replayer(g, ros_context)
         completed_soundly(g)

@@ -211,7 +211,7 @@ def test_a_residue_is_not_work_in_the_loads_the_releases_and_a_busy_takeover():
 
 
 def test_a_uav_tours_its_lanes_of_work_before_its_residues():
-    """cover.work_first: of the held unflown lanes, those clearing at least
+    """cover.py's work_first: of the held unflown lanes, those clearing at least
     cover.residue_value pairs are toured first; with none, all of them (a UAV
     holding a lost UAV's lanes flew residues of 0-9 pairs before its one lane
     of 266: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s, with it 425.5 s)."""
