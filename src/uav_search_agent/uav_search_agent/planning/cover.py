@@ -79,11 +79,16 @@ class CoverRaster(UnexploredRaster):
         self.masks[rows[owner[keep]], j * self.nx + i] = True
 
 
+def is_work(value, residue_value):
+    """A lane that would clear ``value`` (cone, cell) pairs is work, not a residue (tasks.py)."""
+    return value >= max(1, residue_value)
+
+
 def work_first(held, residue_value):
-    """The held unflown lanes (Pass) to tour now: those of work (value >= ``residue_value``,
-    tasks.py) if any, else all (a UAV that took over a lost UAV's lanes flew its residues
-    in tour order before its one lane of work: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s)."""
-    work = [c for c in held if c.value >= max(1, residue_value)]
+    """The held unflown lanes (Pass) to tour now: those of work (is_work) if any, else all
+    (a UAV that took over a lost UAV's lanes flew its residues in tour order before its
+    one lane of work: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s)."""
+    work = [c for c in held if is_work(c.value, residue_value)]
     return work or list(held)
 
 
@@ -229,7 +234,7 @@ class CoverPlanner(Planner):
                            lambda n: value[n] > 0 and (tasks[n].heading, tasks[n].row) not in self.flown,
                            lambda n: shortest(pose, tasks[n].ends[0], self.tracking.turn_radius).length,
                            None if self.goal is None else self.goal.task, self.release_spent,
-                           {n for n, v in enumerate(value) if v >= max(1, self.params.residue_value)})
+                           {n for n, v in enumerate(value) if is_work(v, self.params.residue_value)})
 
     def plan(self, state, unexplored, neighbour_plans=(), horizon=2):
         """The inputs of the next ``plan_steps`` steps along the current pass (the

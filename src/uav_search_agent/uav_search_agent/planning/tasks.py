@@ -179,8 +179,12 @@ def allocate(uav_id, mine, held, valued, pending, cost, keep=None, stale=None, r
     due = [t for t in todo if t in work]
     spare = [t for t in due if t != keep]
     residues = [t for t in todo if t not in work and t != keep]
-    release = spare if spare and least < len(due) - 1 else \
-        residues if not release_spent and least == 0 < len(due) else ()
+    if spare and least < len(due) - 1:
+        release = spare
+    elif not release_spent and least == 0 < len(due):
+        release = residues
+    else:
+        release = ()
     if release:
         t = max(release, key=lambda t: (cost(t), t))
         mine.remove(t)
