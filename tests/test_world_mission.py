@@ -65,6 +65,9 @@ class Port:
     def agents_ready(self):
         return self.ready
 
+    def missing_agents(self):
+        return [] if self.ready else [2]
+
     def step_began(self, start):
         self.began.append(start)
 
@@ -177,6 +180,7 @@ def test_an_abort_before_step_zero_still_writes_the_summary(tmp_path):
     m.tick()
     assert m.finished and port.ended["status"] == "aborted" and port.ended["failed"] is True
     assert port.ended["steps"] == 0 and any("start_timeout" in line for line in port.log.lines)
+    assert any("UAV(s) 2 never published" in line and "exits 2" in line for line in port.log.lines)
 
 
 def test_the_world_imports_neither_the_planners_nor_the_estimator_nor_the_agent():

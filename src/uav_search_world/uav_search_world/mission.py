@@ -8,6 +8,7 @@ The node is its adapter: it turns messages into calls (``admits``, then
 ``control``, ``estimate``, ``plan``; ``tick`` on its timer) and the calls to
 its ``port`` into messages:
   port.agents_ready() -> bool            every agent on the graph
+  port.missing_agents() -> [uav id]      those not on it (named when the start times out)
   port.step_began(StepStart)             /clock, the graph, the truth, the observations
   port.relay([(receiver, (kind, raw))])  copies for the UAVs' inboxes (kind: estimate, plan, record)
   port.notify([relay.Notice])            lockstep: what will not reach a UAV this step (the relay knows)
@@ -28,6 +29,14 @@ from .relay import Relay, addressees
 from .results import ResultsWriter, mission_summary
 from .step_loop import StepLoop
 from .world import footprint_polygon
+
+
+def never_up(missing):
+    """The abort reason's tail: which UAVs never published, and where to look."""
+    if not missing:
+        return "every agent publishes, but not every world topic has its subscriber yet"
+    return (f"UAV(s) {', '.join(map(str, missing))} never published; see their agents' logs (an agent exits 2 "
+            f"with one line when its set-up differs from the world's, e.g. estimator.byzantine_tolerance)")
 
 
 @dataclass
@@ -94,7 +103,8 @@ class WorldMission:
                 self.t_first_step = now
                 self.begin_step()
             elif action == "abort":
-                reason = f"agents did not come up within start_timeout ({self.p.start_timeout} s)"
+                reason = (f"agents did not come up within start_timeout ({self.p.start_timeout} s): "
+                          f"{never_up(self.port.missing_agents())}")
                 self.log.error(reason)
                 self.finish("aborted", reason)
             return

@@ -110,8 +110,11 @@ class WorldNode(Node):
         if extra and any(p.get_subscription_count() < extra for p in monitors):
             return False
         return all(p.get_subscription_count() >= 1 + (0 if t == INBOX["record"] else extra)
-                   for (_, t), p in self.pub.items()) and all(
-            self.count_publishers(f"/uav{i}/{t}") >= 1 for i in self.ids for t, _ in self.topics)
+                   for (_, t), p in self.pub.items()) and not self.missing_agents()
+
+    def missing_agents(self):
+        """The UAV ids with a topic of theirs that no node publishes (an agent not started, or one that refused)."""
+        return [i for i in self.ids if any(self.count_publishers(f"/uav{i}/{t}") < 1 for t, _ in self.topics)]
 
     def step_began(self, s):
         self.t_told, stamp = time.monotonic(), sim_time(s.step, self.period)
