@@ -239,3 +239,45 @@ def test_a_residue_goes_to_a_uav_without_work_not_back():
     assert allocate(1, (1, 4), held={2: frozenset({3})}, **only_residues).dropped == ()
     assert allocate(1, (0, 1), held={2: frozenset({3})}, pending=lambda t: t in (0, 1), keep=0,
                     release_spent=True, **common).dropped == ()
+
+
+def cover_with_every_held_lane_flown():
+    """A cover planner (UAV 1 of 2) that planned once from south of the region, with its
+    share marked flown, and the passes of an empty raster (nothing left in its sets)."""
+    import numpy as np
+    from uav_search_agent.agent import Agent, AgentParams
+    agent = Agent(1, AgentParams(planner="cover"), fleet=[1, 2])
+    start = UavState(150.0, -60.0, heading=math.pi / 2)
+    agent.planner.plan(start, agent.estimator.unexplored)
+    planner = agent.planner
+    tasks, _ = planner.lane_tasks(start.z)
+    planner.flown = {(tasks[n].heading, tasks[n].row) for n in planner.book.mine}
+    empty = np.zeros_like(planner._grid())
+    return planner, start, [planner._passes(empty, k, start.z) for k in range(len(HEADINGS))]
+
+
+def test_a_uav_whose_lanes_hold_nothing_more_waits_at_the_centre():
+    """cover.py's rendezvous (f = 0): every held lane flown and none with value left:
+    a pass of no value through the region's centre, not its share flown again."""
+    planner, start, passes = cover_with_every_held_lane_flown()
+    x0, y0, x1, y1 = planner.region
+    best = planner._best((start.x, start.y, start.heading), passes, start.z)
+    assert best.task is None and best.value == 0 and abs(best.lateral - (x0 + x1) / 2) <= planner.params.cell
+    along = [best.approach[1], best.end[1]] if best.heading in (1, 3) else [best.approach[0], best.end[0]]
+    assert min(along) < (y0 + y1) / 2 < max(along)
+    assert best.heading == 1          # north: the heading it flies, reached soonest
+
+
+def test_a_pass_chosen_again_is_not_routed_afresh():
+    """Re-deciding on the approach to the same pass keeps the path it follows (routed anew
+    from each pose, the tracker's lag made a UAV orbit a lane's approach for 40 s)."""
+    from uav_search_agent.planning.cover import same_pass
+    planner, start, passes = cover_with_every_held_lane_flown()
+    pose = (start.x, start.y, start.heading)
+    best = planner._best(pose, passes, start.z)
+    assert same_pass(best, planner._rerate(pose, best)) and not same_pass(best, best._replace(row=best.row + 1))
+    planner._follow(pose, best)
+    follower = planner.follower
+    planner._deferred.raster.masks[:] = False        # its sets: empty, as the passes above
+    planner._decide(start, (), done=False)
+    assert planner.follower is follower and planner.goal is best

@@ -6,8 +6,9 @@ pure pursuit (tracker.py). Its passes are first the lanes it holds (tasks.py:
 the lanes of lanes.py, the geometry that sees every point from all 8 cones, are
 tasks shared by a sequential auction in id order; it starts with its racetrack
 share and takes over the lanes of a UAV gone silent), in the order of the
-shortest Dubins tour from where it is, then those again (``refly_share``), or
-else the passes with value left in its own sets. Along a
+shortest Dubins tour from where it is, then those again (``refly_share``) if one
+still holds value in its sets, else (f = 0) a rendezvous at the region's centre;
+holding none, the passes with value left in its own sets. Along a
 straight pass the seeker sees, through cone l, the ground at lateral offset e
 in a fixed range of distances ahead [a_min, a_max](l, e) (the footprint
 templates of raster.py), so the value of every pass of one heading (the
@@ -90,6 +91,11 @@ def work_first(held, residue_value):
     one lane of work: UAVs 3 and 4 lost at 60 s, seed 16, 871.5 s)."""
     work = [c for c in held if is_work(c.value, residue_value)]
     return work or list(held)
+
+
+def same_pass(a, b):
+    """Are the Passes ``a`` and ``b`` one pass (heading, row, a lane's ends, task)?"""
+    return (a.heading, a.row, a.ends, a.task) == (b.heading, b.row, b.ends, b.task)
 
 
 def view(masks, k):
@@ -293,6 +299,8 @@ class CoverPlanner(Planner):
         if best is None:
             self.follower, self.goal = None, None
             return
+        if not done and self.goal is not None and same_pass(best, self.goal):
+            return      # routed afresh from here at every re-decision, the tracker's lag could orbit its approach
         self._follow((state.x, state.y, state.heading), best)
 
     def _follow(self, pose, choice):
@@ -426,8 +434,9 @@ class CoverPlanner(Planner):
         """The next pass: while this UAV holds lanes (tasks.py) it has not flown, the
         first of them in the order of the shortest Dubins tour (as the lawnmower
         orders its block), its lanes of work before its residues (work_first, f = 0); once
-        all are flown, those again (``refly_share``: flying them keeps the UAV where
-        its neighbours fly, so their estimates reach it), else the best of the lanes
+        all are flown, those again if one has value left in its sets (``refly_share``:
+        flying them keeps the UAV where its neighbours fly, so their estimates reach it),
+        and with none the rendezvous at the centre (f = 0), else the best of the lanes
         with value left, then of every row, by value per second of the pass and of
         the best pass after it (two-pass look-ahead)."""
         tasks, _ = self.lane_tasks(altitude)
@@ -442,6 +451,8 @@ class CoverPlanner(Planner):
                 (mine if own_lane else found).append(c)
         if not mine and held and self.params.refly_share and not self.release_spent and all(
                 (tasks[n].heading, tasks[n].row) in self.flown for n in held):
+            if not any(passes[tasks[n].heading][0][tasks[n].row] for n in held):
+                return self._rendezvous(pose)
             self.flown.clear()
             return self._best(pose, passes, altitude)
         if mine:
@@ -459,6 +470,23 @@ class CoverPlanner(Planner):
         if found:
             return self._with_next(found)
         return self._loiter(pose, tasks) if self.release_spent else None
+
+    def _rendezvous(self, pose):
+        """A short pass of no value through the region's centre, at the heading reached
+        soonest: a UAV whose lanes hold nothing more waits there, within d^c of most of the
+        region, for the news of the last lanes (UAV 3 lost at 60 s, seeds 1-30: 317.6 s
+        against 324.6 s reflying its share far from the others)."""
+        r = self.raster
+        x0, y0, x1, y1 = self.region
+        i, j = self._cell_of((x0 + x1) / 2, (y0 + y1) / 2)
+        best = None
+        for k in range(len(HEADINGS)):
+            row, col = grid_to_view(k, i, j, r.nx, r.ny)
+            lateral = r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell
+            c = self._rate(pose, k, row, lateral, 0, col, col)
+            if best is None or c.seconds < best.seconds:
+                best = c
+        return best
 
     def _loiter(self, pose, tasks):
         """With f >= 1 and nothing left that its own flying clears: the nearest lane
