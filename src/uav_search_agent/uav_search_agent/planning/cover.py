@@ -391,18 +391,19 @@ class CoverPlanner(Planner):
         i, j = view_to_grid(k, 0, col, r.nx, r.ny)
         return r.x0 + (i + 0.5) * r.cell if k in (0, 2) else r.y0 + (j + 0.5) * r.cell
 
+    def _lateral(self, k, row):
+        """World lateral coordinate (y for E/W, x for N/S) of view row ``row``."""
+        r = self.raster
+        i, j = view_to_grid(k, row, 0, r.nx, r.ny)
+        return r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell
+
     def _pass_pose(self, k, lat, col):
         a = self._along(k, col)
         return (a, lat) if k in (0, 2) else (lat, a)
 
     def _candidates(self, k, altitude):
         """[(row, lateral coordinate)]: the lanes, or every row (the mop-up) when none has value."""
-        r = self.raster
-        rows = []
-        for row in range(view(self._grid(), k).shape[1]):
-            i, j = view_to_grid(k, row, 0, r.nx, r.ny)
-            rows.append((row, r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell))
-        return rows
+        return [(row, self._lateral(k, row)) for row in range(view(self._grid(), k).shape[1])]
 
     def _rate(self, pose, k, row, lat, value, u0, u1, ends=None, task=None):
         """The Pass of view row ``row`` at heading k, flown from ``pose``: score =
@@ -482,8 +483,7 @@ class CoverPlanner(Planner):
         best = None
         for k in range(len(HEADINGS)):
             row, col = grid_to_view(k, i, j, r.nx, r.ny)
-            lateral = r.y0 + (j + 0.5) * r.cell if k in (0, 2) else r.x0 + (i + 0.5) * r.cell
-            c = self._rate(pose, k, row, lateral, 0, col, col)
+            c = self._rate(pose, k, row, self._lateral(k, row), 0, col, col)
             if best is None or c.seconds < best.seconds:
                 best = c
         return best
