@@ -134,8 +134,11 @@ def test_watch_without_a_world_names_the_domain(tmp_path):
 def test_a_recording_holds_every_topic_and_offers_the_latched_ones_latched(tmp_path):
     """start --record: /world/mission and /uav*/estimate_summary are recorded; metadata.yaml
     offers /world/mission and /world/metrics transient local (a replay latches them again)."""
+    from rclpy.serialization import deserialize_message
     from rosbags.interfaces import QosDurability
     from rosbags.rosbag2 import Reader
+    from uav_search_msgs.msg import MissionState
+    from uav_search_tools import recording
     out = tmp_path / "out"
     r = subprocess.run([resolve("uav_search_tools", "start"), "--duration", "2", "--uavs", "2", "--record",
                         "--out", str(out)], capture_output=True, text=True, timeout=240)
@@ -149,3 +152,30 @@ def test_a_recording_holds_every_topic_and_offers_the_latched_ones_latched(tmp_p
         latched = topic in ("/world/mission", "/world/metrics")
         assert qos.durability == (QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE), topic
     assert conns["/world/metrics"].ext.offered_qos_profiles[0].depth == 4
+    last = list(recording.read_messages(out / "recording", {"/world/mission"}))[-1][3]
+    assert deserialize_message(last, MissionState).state == MissionState.FINISHED      # the world's end is in it
+
+
+def test_a_recording_of_a_mission_that_stops_when_certified_ends_with_it(tmp_path):
+    """start --record --stop-when-certified: the recorder closes once it holds the world's
+    FINISHED (verified with the mission's keystore) and every step flown, well before the
+    mission's nominal length, and the launcher exits 0 (it waited for the recorder)."""
+    from rclpy.serialization import deserialize_message
+    from uav_search_msgs.msg import MissionState
+    from uav_search_tools import recording
+    from uav_search_world.scenario import ScenarioParams, generate
+    small = generate(5, ScenarioParams(region=(0.0, 0.0, 150.0, 150.0), uav_start_region=(0.0, 0.0, 150.0, 150.0),
+                                       obstacle_count=2, target_count=3, uav_count=4))
+    small.save(str(tmp_path / "small.yaml"))
+    out = tmp_path / "out"
+    r = subprocess.run([resolve("uav_search_tools", "start"), "--planner", "cover", "--scenario-file",
+                        str(tmp_path / "small.yaml"), "--stop-when-certified", "--duration", "600", "--record",
+                        "--no-figures", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["time_to_certify"] is not None and summary["steps"] < 1200
+    bag = out / "recording"
+    last = deserialize_message(list(recording.read_messages(bag, {"/world/mission"}))[-1][3], MissionState)
+    assert last.state == MissionState.FINISHED and last.step == summary["steps"]
+    assert recording.topic_counts(bag)["/world/metrics"] == summary["steps"]
+    assert "recording complete (completed after" in (out / "recorder.log").read_text()

@@ -22,8 +22,8 @@
       max_vertices: 250
       simplify_tolerance: 0.25
       byzantine_tolerance: 0
-    # Both: the mission's keystore (`./uavs keys create --out keys --uavs 4`; the launcher makes one per mission)
-    # and the bounds on every field of an inbound message (docs/messages.md).
+    # Both: the mission's keystore (`./uavs keys create --out keys --uavs 4`; the launcher makes one per mission;
+    # the recorder takes it too) and the bounds on every field of an inbound message (docs/messages.md).
     keystore: ''
     bounds:
       max_message_bytes: 1048576
@@ -96,7 +96,7 @@
     wait_timeout: 2.0
     world_silence_timeout: 10.0
     stats_file: ''
-    # The rosbag2 recorder (`start --record`); it also takes fleet and publish_truth.
+    # The rosbag2 recorder (`start --record`); it also takes fleet, publish_truth and keystore.
     output: mission_bag
     storage: mcap
     steps: 0

@@ -10,7 +10,7 @@ config/mission.yaml, then the scenario preset's (``preset:=paper|8uav-600m|16uav
 config/presets/<name>.yaml; ``uavs`` defaults to its UAV count), and the mission's keystore (``keystore:=<dir>``; by default
 a new one in <output_dir>/keys, or in a temporary folder); ``record`` adds the recorder (the world and agents then
 wait for it), ``rviz`` opens RViz with rviz/mission.rviz. The launch ends when
-the world's mission does (or the recording is complete). Set ROS_DOMAIN_ID
+the world's mission does (with ``record``, once the recording is complete). Set ROS_DOMAIN_ID
 yourself to keep parallel runs apart.
 """
 import os
@@ -67,10 +67,10 @@ def _nodes(context):
                    parameters=[*params, {"uav_id": i, "fleet": fleet, **extra, "planner": _arg(context, "planner")}])
               for i in fleet]
     out = [world, *agents]
-    if bag:       # the mission ends when the recorder holds every step
+    if bag:       # the mission ends when the recorder holds the world's end and every step flown
         recorder = Node(package="uav_search_tools", executable="record", name="recorder", exec_name="recorder",
                         output="screen", parameters=[*params, {
-                            "output": bag, "fleet": fleet, "steps": preset.steps(duration)}])
+                            "output": bag, "fleet": fleet, "steps": preset.steps(duration), "keystore": keys}])
         out += [recorder, RegisterEventHandler(OnProcessExit(target_action=recorder,
                                                              on_exit=[Shutdown(reason="recording complete")]))]
     else:

@@ -18,6 +18,7 @@ class RecorderParams:
     fleet: tuple = (1, 2, 3, 4)
     steps: int = 0
     publish_truth: bool = True
+    keystore: str = ""
 
     def validate(self):
         check_ranges(self, RECORDER_DOCS)
@@ -43,8 +44,12 @@ RECORDER_DOCS = {
     "output": Doc("the rosbag2 directory to create (it must not exist)", ""),
     "storage": Doc("mcap or sqlite3", ""),
     "fleet": FLEET,
-    "steps": Doc("the mission's steps: the recorder closes the recording and exits once it holds all of them "
-                 "(0: record until stopped)", "", 0, 10**9),
+    "steps": Doc("the mission's steps: the recorder closes the recording and exits once it holds the world's end "
+                 "and every step flown (fewer when the mission ended sooner; 0: record until stopped)", "",
+                 0, 10**9),
+    "keystore": Doc("the mission's keystore: the world's MissionState FINISHED, verified with it, tells the "
+                    "recorder the mission ended (a mission that stops when certified, or lost UAVs); '': only "
+                    "the world's leaving does", ""),
     "publish_truth": Doc("whether the world publishes /world/ground_truth (counted when complete)", ""),
 }
 WATCH_DOCS = {

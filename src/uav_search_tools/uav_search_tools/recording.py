@@ -13,7 +13,8 @@ lockstep: one per receiver whenever the links lose or delay a copy).
 
 LATCHED: the topics the world publishes transient local, with their history
 depth; a recording offers them so (offered_qos_profiles in metadata.yaml), so
-that ``ros2 bag play`` latches them again for late subscribers.
+that ``ros2 bag play`` latches them again for late subscribers (Jazzy's player
+at depth 10 whatever is offered: config/replay_qos.yaml overrides it).
 """
 import glob
 import json

@@ -236,7 +236,8 @@ def _start_recorder(group, args, out, fleet, params_files, steps):
     bag = os.path.abspath(args.record or os.path.join(out, "recording"))
     group.start("recorder", [executable("uav_search_tools", "record"), "--ros-args", *_params_files(params_files),
                              "-p", f"output:={bag}", "-p", f"storage:={args.storage}", "-p", f"fleet:={fleet}",
-                             "-p", f"steps:={steps}"], os.path.join(out, "recorder.log"))
+                             "-p", f"steps:={steps}", "-p", f"keystore:={os.path.join(out, 'keys')}"],
+                os.path.join(out, "recorder.log"))
 
 
 def _agent_stats(out):
