@@ -61,7 +61,7 @@ class RecorderNode(Node):
         self.connections = {}
         self.finished = False
         self.ended = None           # (steps flown, status, monotonic time) once the world's FINISHED is recorded
-        self.world_seen = False     # a node has published /world/mission
+        self.world_seen = False     # the world's MissionState was heard (verified; any, without a keystore)
         self._verifier = None
         for topic, msgtype in recording.mission_topics(self.fleet):
             self.connections[topic] = self.writer.add_connection(
