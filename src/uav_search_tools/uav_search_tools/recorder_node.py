@@ -115,7 +115,7 @@ class RecorderNode(Node):
             self.finish(f"recording closed {END_GRACE:g} s after the mission ended ({self.ended[1]} after "
                         f"{self.ended[0]} steps); never sent: {sum(short.values())} message(s) on "
                         f"{', '.join(sorted(short))}")
-        elif self.world_seen and not self.count_publishers(recording.MISSION_TOPIC[0]):
+        elif self.ended is None and self.world_seen and not self.count_publishers(recording.MISSION_TOPIC[0]):
             self.finish(f"recording closed: the world left after {len(self.edges)} step(s)")
 
     def finish(self, reason="recording closed"):
