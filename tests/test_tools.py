@@ -132,8 +132,9 @@ def test_watch_without_a_world_names_the_domain(tmp_path):
 
 
 def test_a_recording_holds_every_topic_and_offers_the_latched_ones_latched(tmp_path):
-    """start --record: /world/mission and /uav*/estimate_summary are recorded; metadata.yaml
-    offers /world/mission and /world/metrics transient local (a replay latches them again)."""
+    """start --record: /world/mission (to the world's FINISHED) and /uav*/estimate_summary are
+    recorded; metadata.yaml offers /world/mission and /world/metrics transient local (a replay
+    latches them again)."""
     from rclpy.serialization import deserialize_message
     from rosbags.interfaces import QosDurability
     from rosbags.rosbag2 import Reader
