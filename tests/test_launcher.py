@@ -246,3 +246,19 @@ def test_a_wall_limit_stops_the_mission_and_keeps_the_results(tmp_path):
     assert p.returncode == 1 and "--wall-limit 14 s reached; stopping every node" in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and 0 < summary["steps"] < 1200 and summary["launcher_wall_time"] >= 14
+
+
+def test_a_recorder_that_closed_its_recording_but_hangs_is_stopped_not_waited_for(tmp_path):
+    """start: once the recording is closed (rosbag2's metadata.yaml, written last), a recorder
+    process still there ``linger`` s later is stopped and counts as done (exit 0); one that has not
+    closed it is waited for until the timeout (None)."""
+    from uav_search_tools.processes import ProcessGroup
+    from uav_search_tools.start import _wait_for_recorder
+    bag = tmp_path / "recording"
+    bag.mkdir()
+    group = ProcessGroup(dict(os.environ))
+    group.start("recorder", ["sleep", "60"])
+    assert _wait_for_recorder(group, str(bag), timeout=1.5, linger=0.5) is None      # not closed: waited for
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    assert _wait_for_recorder(group, str(bag), timeout=20.0, linger=0.5) == 0
+    assert group.procs["recorder"].poll() is not None                                  # and it was stopped

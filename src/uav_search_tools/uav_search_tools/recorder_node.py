@@ -70,8 +70,6 @@ class RecorderNode(Node):
                                      lambda raw, topic=topic: self.on_message(topic, raw),
                                      subscription_qos(topic, self.steps), raw=True)
         self.get_logger().info(f"recording {len(self.connections)} topics to {self.output} ({p.storage})")
-        if self.steps:
-            self.create_timer(0.5, self.check_end)
 
     def on_message(self, topic, raw):
         if self.finished:
@@ -108,7 +106,7 @@ class RecorderNode(Node):
 
     def check_end(self):
         """END_GRACE s after the world's end, or once the world left: close with what is held."""
-        if self.finished:
+        if self.finished or not self.steps:
             return
         if self.ended is not None and time.monotonic() - self.ended[2] >= END_GRACE:
             short = self.missing(self.ended[0])
@@ -134,6 +132,8 @@ class RecorderNode(Node):
 
     @property
     def done(self):
+        """ros.main.run asks this every 0.1 s: the end is checked then, with no timer in the node."""
+        self.check_end()
         return self.finished
 
     def interrupted(self):

@@ -148,10 +148,28 @@ def _how_it_ended(rc):
     return f"exited with code {rc}"
 
 
-def _wait_for_the_end(group, out, show, fleet):
-    """Exit code of the mission: the world's, once the recorder (if any) holds
-    everything. Agents leave once the world says the mission is over, and the
-    recorder once it holds every step: those exits (code 0) are expected. An
+def _wait_for_recorder(group, bag, timeout=120.0, linger=10.0):
+    """The recorder's exit code once it exits; 0 if it closed the recording (rosbag2 writes
+    metadata.yaml last) but is still there ``linger`` s later (then it is stopped: its process
+    hung in its teardown); None after ``timeout`` s."""
+    deadline, closed = time.monotonic() + timeout, None
+    while time.monotonic() < deadline:
+        rc = group.wait("recorder", timeout=0.5)
+        if rc is not None:
+            return rc
+        if closed is None and os.path.exists(os.path.join(bag, "metadata.yaml")):
+            closed = time.monotonic()
+        if closed is not None and time.monotonic() - closed > linger:
+            print(f"start: the recorder closed {bag} but did not exit; stopping it", file=sys.stderr)
+            group.stop()
+            return 0
+    return None
+
+
+def _wait_for_the_end(group, out, show, fleet, bag=None):
+    """Exit code of the mission: the world's, once the recorder (if any; ``bag``, its
+    recording) holds everything. Agents leave once the world says the mission is over, and the
+    recorder once it holds the world's end and every step flown: those exits (code 0) are expected. An
     agent that dies before is restarted while ``fleet`` (a Fleet) allows, else
     lost; the mission stops (1, or 2 if each exited on a set-up error) once every
     UAV is lost, or when the recorder dies."""
@@ -186,7 +204,7 @@ def _wait_for_the_end(group, out, show, fleet):
                   file=sys.stderr)
         return rc
     if "recorder" in group.procs and "recorder" not in ended:
-        rc = group.wait("recorder", timeout=120.0)
+        rc = _wait_for_recorder(group, bag)
         if rc != 0:
             print(f"start: the recorder did not complete ({'timed out' if rc is None else f'code {rc}'}; see "
                   f"{os.path.join(out, 'recorder.log')})", file=sys.stderr)
@@ -238,6 +256,7 @@ def _start_recorder(group, args, out, fleet, params_files, steps):
                              "-p", f"output:={bag}", "-p", f"storage:={args.storage}", "-p", f"fleet:={fleet}",
                              "-p", f"steps:={steps}", "-p", f"keystore:={os.path.join(out, 'keys')}"],
                 os.path.join(out, "recorder.log"))
+    return bag
 
 
 def _agent_stats(out):
@@ -384,13 +403,13 @@ def run_mission(args, placement_for=None):
     code = 1
     agents = Fleet([f"uav{i}" for i in fleet], 0 if args.no_restart else args.max_restarts)
     try:
-        extra = []
+        extra, bag = [], None
         if args.record is not None:
-            _start_recorder(group, args, out, fleet, params_files, steps)
+            bag = _start_recorder(group, args, out, fleet, params_files, steps)
             extra = ["-p", "extra_subscribers:=1"]
         for name, argv in _node_argv(args, params_files, out, fleet, extra).items():
             group.start(name, argv, os.path.join(out, f"{name}.log"))
-        code = _wait_for_the_end(group, out, show, agents)
+        code = _wait_for_the_end(group, out, show, agents, bag)
     except KeyboardInterrupt:
         print("\nstart: interrupted; stopping every node (the world writes what it has)", file=sys.stderr)
         code = 130
