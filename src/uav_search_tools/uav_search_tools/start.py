@@ -150,8 +150,8 @@ def _how_it_ended(rc):
 
 def _wait_for_recorder(group, bag, timeout=120.0, linger=10.0):
     """The recorder's exit code once it exits; 0 if it closed the recording (rosbag2 writes
-    metadata.yaml last) but is still there ``linger`` s later (then it is stopped: its process
-    hung in its teardown); None after ``timeout`` s."""
+    metadata.yaml last) but is still there ``linger`` s later (then it is stopped: a process
+    that hung after closing it); None after ``timeout`` s."""
     deadline, closed = time.monotonic() + timeout, None
     while time.monotonic() < deadline:
         rc = group.wait("recorder", timeout=0.5)
