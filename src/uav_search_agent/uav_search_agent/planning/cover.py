@@ -480,13 +480,9 @@ class CoverPlanner(Planner):
         r = self.raster
         x0, y0, x1, y1 = self.region
         i, j = self._cell_of((x0 + x1) / 2, (y0 + y1) / 2)
-        best = None
-        for k in range(len(HEADINGS)):
-            row, col = grid_to_view(k, i, j, r.nx, r.ny)
-            c = self._rate(pose, k, row, self._lateral(k, row), 0, col, col)
-            if best is None or c.seconds < best.seconds:
-                best = c
-        return best
+        views = [(k, *grid_to_view(k, i, j, r.nx, r.ny)) for k in range(len(HEADINGS))]
+        return min((self._rate(pose, k, row, self._lateral(k, row), 0, col, col) for k, row, col in views),
+                   key=lambda c: c.seconds)        # ties: the first heading, E N W S
 
     def _loiter(self, pose, tasks):
         """With f >= 1 and nothing left that its own flying clears: the nearest lane
